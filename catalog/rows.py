@@ -1,0 +1,122 @@
+"""Turning a final scene state into ``rocks`` rows (``ROCKS_FILE_SCHEMA``)."""
+
+from __future__ import annotations
+
+import json
+from datetime import datetime, timezone
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import xarray as xr
+
+from rockcat.catalog.schema import ROCKS_FILE_SCHEMA
+from rockcat.config import PipelineConfig
+from rockcat.scene import Scene
+
+_SCENE_LEVEL = ("product_id", "instrument", "sol", "site", "drive")
+
+
+def _parse_time(text: str | None) -> datetime | None:
+    if not text:
+        return None
+    try:
+        t = datetime.fromisoformat(str(text).replace("Z", "+00:00"))
+    except ValueError:
+        return None
+    return t if t.tzinfo else t.replace(tzinfo=timezone.utc)
+
+
+def _py(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
+def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str) -> pa.Table:
+    """Return the rocks of ``state`` as a table with the catalogue's file schema.
+
+    Every variable of the state on dimension ``rock`` whose name is a catalogue column
+    fills that column; other per-rock variables (a third-party plugin's) go, as JSON,
+    into ``extra``. Scene-level columns come from the scene's label metadata. Rows are
+    ordered by the state's rock order, which the stages keep deterministic, so
+    ``rock_id = <scene_id>:<n>`` is stable for unchanged input.
+    """
+    n = int(state.sizes.get("rock", 0))
+    names = set(ROCKS_FILE_SCHEMA.names)
+    per_rock = {k: v.values for k, v in state.data_vars.items() if v.dims[:1] == ("rock",) and v.ndim == 1}
+    extra_vars = {k: v for k, v in per_rock.items() if k not in names}
+    now = datetime.now(timezone.utc)
+    meta = scene.meta
+    image_only = "xyz" not in state
+    cols: dict[str, list] = {}
+    for fld in ROCKS_FILE_SCHEMA:
+        name = fld.name
+        if name in per_rock:
+            vals = per_rock[name]
+            if pa.types.is_list(fld.type):
+                cols[name] = [None if v is None else np.asarray(v).tolist() for v in vals]
+            else:
+                cols[name] = [_py(v) for v in vals]
+        elif name == "rock_id":
+            cols[name] = [f"{scene.scene_id}:{i:04d}" for i in range(n)]
+        elif name == "scene_id":
+            cols[name] = [scene.scene_id] * n
+        elif name == "source_path":
+            cols[name] = [scene.paths[0]] * n
+        elif name in _SCENE_LEVEL:
+            cols[name] = [meta.get(name)] * n
+        elif name == "acquired_at":
+            cols[name] = [_parse_time(meta.get("acquired_at"))] * n
+        elif name == "image_only":
+            cols[name] = [image_only] * n
+        elif name == "frame":
+            frame = state.attrs.get("frame") or None
+            cols[name] = [None if image_only else frame] * n
+        elif name == "extra":
+            cols[name] = [
+                json.dumps({k: _py(v[i]) for k, v in extra_vars.items()}, default=str) if extra_vars else None
+                for i in range(n)
+            ]
+        elif name == "pipeline_hash":
+            cols[name] = [pipeline_hash] * n
+        elif name == "run_id":
+            cols[name] = [run_id] * n
+        elif name == "processed_at":
+            cols[name] = [now] * n
+        else:
+            cols[name] = [None] * n
+    arrays = []
+    for fld in ROCKS_FILE_SCHEMA:
+        vals = cols[fld.name]
+        if pa.types.is_integer(fld.type):
+            vals = [None if v is None else int(v) for v in vals]
+        arrays.append(pa.array(vals, type=fld.type))
+    return pa.Table.from_arrays(arrays, schema=ROCKS_FILE_SCHEMA)
+
+
+def imaged_area(state: xr.Dataset, config: PipelineConfig, cell_m: float = 0.1) -> float | None:
+    """Return the ground area (m^2) covered by valid XYZ within the accepted range.
+
+    Points are binned on a horizontal grid of ``cell_m`` cells; the area is the number
+    of occupied cells times the cell area. ``None`` for image-only scenes.
+    """
+    if "xyz" in state:
+        max_range = 30.0
+        for rs in config.pipelines.get("rover", ()):
+            if hasattr(rs.params, "max_range_m"):
+                max_range = rs.params.max_range_m
+        pts = state["xyz"].values.reshape(-1, 3)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if "camera" in state.attrs:
+            c = np.asarray(json.loads(state.attrs["camera"])["c"])
+            pts = pts[np.linalg.norm(pts - c, axis=1) <= max_range]
+        if pts.size == 0:
+            return 0.0
+        cells = np.unique(np.floor(pts[:, :2] / cell_m).astype(np.int64), axis=0)
+        return float(len(cells) * cell_m * cell_m)
+    if "imaged_area_m2" in state.attrs:
+        return float(state.attrs["imaged_area_m2"])
+    return None

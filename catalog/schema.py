@@ -1,0 +1,114 @@
+"""The catalogue's versioned Arrow schemas: ``rocks`` and ``scenes``.
+
+Version history (evolve only by adding nullable columns, and bump the version):
+
+* 1 — first release.
+
+``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
+live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
+files, and every reader (``rockcat.catalog.open``, DuckDB views, ``pandas.read_parquet``
+on the folder) adds them back. Units: metres, square metres, cubic metres, pixels,
+degrees. A value that does not apply (a metric size of an image-only rock, the
+boundary of a TOF boulder) is null, never a made-up number.
+"""
+
+from __future__ import annotations
+
+import pyarrow as pa
+
+SCHEMA_VERSION = 1
+PARTITION_COLUMNS = ("source_kind", "mission")
+
+_f32_list = pa.list_(pa.float32())
+_ts = pa.timestamp("ms", tz="UTC")
+
+#: (name, type, description) of every column of ``rocks``, in order.
+ROCK_COLUMNS: list[tuple[str, pa.DataType, str]] = [
+    ("rock_id", pa.string(), "stable id: <scene_id>:<n>, n by position; unchanged input gives the same ids"),
+    ("scene_id", pa.string(), "the scene the rock was found in"),
+    ("source_kind", pa.string(), "rover, image or tof (partition column)"),
+    ("source_path", pa.string(), "primary input file, relative to the scanned root"),
+    ("product_id", pa.string(), "PDS PRODUCT_ID, or the capture frame name"),
+    ("mission", pa.string(), "mission / instrument host (MER1, MER2, ...) or capture site (partition column)"),
+    ("instrument", pa.string(), "INSTRUMENT_ID (NAVCAM_LEFT, ...) or the TOF camera model"),
+    ("sol", pa.int32(), "PLANET_DAY_NUMBER"),
+    ("site", pa.int32(), "ROVER_MOTION_COUNTER site index"),
+    ("drive", pa.int32(), "ROVER_MOTION_COUNTER drive index"),
+    ("acquired_at", _ts, "START_TIME of the product / capture time (UTC)"),
+    ("method", pa.string(), "small (image segment), large (range-based), oversize (TOF score)"),
+    ("image_only", pa.bool_(), "true when the scene had no usable XYZ: no metric sizes"),
+    ("bbox_row_min", pa.int32(), "bounding box, image rows (px, inclusive)"),
+    ("bbox_col_min", pa.int32(), "bounding box, image columns (px, inclusive)"),
+    ("bbox_row_max", pa.int32(), "bounding box, image rows (px, inclusive)"),
+    ("bbox_col_max", pa.int32(), "bounding box, image columns (px, inclusive)"),
+    ("area_px", pa.int32(), "footprint area (px), or point count for TOF"),
+    ("centroid_row", pa.float64(), "footprint centroid row (px)"),
+    ("centroid_col", pa.float64(), "footprint centroid column (px)"),
+    ("boundary_rows", _f32_list, "footprint outline, rows of a closed polygon (px)"),
+    ("boundary_cols", _f32_list, "footprint outline, columns of a closed polygon (px)"),
+    ("point_indices", pa.list_(pa.int32()), "TOF: row-major indices into the raw organized frame"),
+    ("x_m", pa.float64(), "3D centroid x in `frame` (m)"),
+    ("y_m", pa.float64(), "3D centroid y in `frame` (m)"),
+    ("z_m", pa.float64(), "3D centroid z in `frame` (m)"),
+    ("frame", pa.string(), "coordinate frame of x/y/z (ROVER_FRAME, SITE_FRAME, SENSOR_FRAME)"),
+    ("range_m", pa.float64(), "distance from the camera centre to the 3D centroid (m)"),
+    ("width_m", pa.float64(), "horizontal extent across the line of sight (m)"),
+    ("height_m", pa.float64(), "height of the top above the fitted local ground (m)"),
+    ("width_height_ratio", pa.float64(), "width_m / height_m"),
+    ("length_m", pa.float64(), "rover: visible extent along the line of sight; TOF: longest principal dimension (m)"),
+    ("diameter_m", pa.float64(), "size for size-frequency work: width_m (rover), second principal dimension (TOF)"),
+    ("relief_m", pa.float64(), "height difference inside the footprint (m): the merge test's quantity"),
+    ("volume_m3", pa.float64(), "TOF: convex-hull volume of the visible points, a lower bound (m^3)"),
+    ("angularity", pa.float64(), "RMS conic residual of the Fitzgibbon ellipse fit (scale-free, 0 = ellipse)"),
+    ("circularity", pa.float64(), "eccentricity of the fitted ellipse (0 = circle)"),
+    ("ellipse_row", pa.float64(), "fitted ellipse centre row (px)"),
+    ("ellipse_col", pa.float64(), "fitted ellipse centre column (px)"),
+    ("ellipse_a_px", pa.float64(), "fitted ellipse semi-major axis (px)"),
+    ("ellipse_b_px", pa.float64(), "fitted ellipse semi-minor axis (px)"),
+    ("ellipse_theta_deg", pa.float64(), "semi-major axis angle from the column axis toward rows (deg)"),
+    ("feature_size_m", pa.float64(), "TOF: feature size the boulder was found at (m)"),
+    ("score", pa.float64(), "TOF: mean oversize score of the boulder's points"),
+    ("extra", pa.string(), "JSON object of plugin-defined per-rock values not in the schema"),
+    ("pipeline_hash", pa.string(), "hash of the pipeline's plugins, versions and parameters"),
+    ("run_id", pa.string(), "the run that wrote the row"),
+    ("processed_at", _ts, "when the scene was processed (UTC)"),
+]
+
+#: (name, type, description) of every column of ``scenes``.
+SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
+    ("scene_id", pa.string(), "scene id"),
+    ("source_kind", pa.string(), "rover, image or tof"),
+    ("source", pa.string(), "source plugin that found the scene"),
+    ("root", pa.string(), "scanned root the paths are relative to"),
+    ("source_paths", pa.list_(pa.string()), "input files relative to the root, primary first"),
+    ("product_id", pa.string(), "PDS PRODUCT_ID or frame name"),
+    ("mission", pa.string(), "mission or capture site"),
+    ("sol", pa.int32(), "PLANET_DAY_NUMBER"),
+    ("input_hash", pa.string(), "BLAKE2b of the input files' bytes"),
+    ("pipeline_hash", pa.string(), "hash of the pipeline that processed it"),
+    ("pipeline", pa.string(), "resolved pipeline configuration (JSON)"),
+    ("status", pa.string(), "ok or failed"),
+    ("error_type", pa.string(), "exception class of a failure"),
+    ("error", pa.string(), "one-line message naming the file and the cause"),
+    ("error_stage", pa.string(), "slot and plugin that failed (or load)"),
+    ("image_only", pa.bool_(), "true when the scene ran without XYZ"),
+    ("n_rocks", pa.int32(), "rocks catalogued for the scene"),
+    ("imaged_area_m2", pa.float64(), "ground area covered within the accepted range (m^2)"),
+    ("timings", pa.map_(pa.string(), pa.float64()), "seconds per stage (load, segment, ...)"),
+    ("seconds", pa.float64(), "total processing seconds"),
+    ("run_id", pa.string(), "the run whose rows are live for this scene"),
+    ("processed_at", _ts, "when it was processed (UTC)"),
+    ("scene_json", pa.string(), "the scene record (rockcat.scene.Scene as JSON)"),
+]
+
+
+def _schema(cols: list[tuple[str, pa.DataType, str]], drop: tuple[str, ...] = ()) -> pa.Schema:
+    fields = [pa.field(n, t, nullable=True, metadata={"description": d}) for n, t, d in cols if n not in drop]
+    return pa.schema(fields, metadata={"rockcat_schema_version": str(SCHEMA_VERSION)})
+
+
+#: Full logical schema of ``rocks`` (what readers see).
+ROCKS_SCHEMA = _schema(ROCK_COLUMNS)
+#: Schema of a ``rocks`` part file: the partition columns live in the path.
+ROCKS_FILE_SCHEMA = _schema(ROCK_COLUMNS, drop=PARTITION_COLUMNS)
+SCENES_SCHEMA = _schema(SCENE_COLUMNS)

@@ -1,0 +1,49 @@
+"""Local ground planes Z = A X + B Y + C fitted to XYZ points (Di et al. eq. 3-4).
+
+Frames are Z-down (MER rover and site frames): a point *under* the ground has a
+larger Z than the plane at its (X, Y); a rock's points lie *above* it (smaller Z).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def fit_ground(xyz: np.ndarray, refits: int = 3, min_points: int = 10) -> np.ndarray | None:
+    """Fit Z = A X + B Y + C to points (n, 3) in metres, then refit ``refits`` times on
+    the points under the plane only. Returns (A, B, C) or None if too few points."""
+    pts = xyz[np.isfinite(xyz).all(axis=1)]
+    if len(pts) < min_points:
+        return None
+    use = pts
+    coef = None
+    for _ in range(refits + 1):
+        if len(use) < 3:
+            break
+        m = np.column_stack([use[:, 0], use[:, 1], np.ones(len(use))])
+        sol, *_ = np.linalg.lstsq(m, use[:, 2], rcond=None)
+        coef = sol
+        below = pts[:, 2] >= pts[:, 0] * sol[0] + pts[:, 1] * sol[1] + sol[2]  # Z down: under the plane
+        if below.sum() < min_points:
+            break
+        use = pts[below]
+    return coef
+
+
+def height_above(xyz: np.ndarray, coef: np.ndarray) -> np.ndarray:
+    """Return each point's perpendicular distance above the plane (m; NaN for NaN points).
+
+    Positive means above the ground (toward smaller Z in a Z-down frame).
+    """
+    a, b, c = coef
+    return (a * xyz[..., 0] + b * xyz[..., 1] + c - xyz[..., 2]) / np.sqrt(a * a + b * b + 1.0)
+
+
+def expanded_rect(sl: tuple[slice, slice], shape: tuple[int, int], factor: float = 2.0) -> tuple[slice, slice]:
+    """Return the bounding rectangle ``sl`` grown to ``factor`` times its size, centred."""
+    out = []
+    for s, n in zip(sl, shape):
+        size = s.stop - s.start
+        grow = int(np.ceil(size * (factor - 1) / 2.0))
+        out.append(slice(max(s.start - grow, 0), min(s.stop + grow, n)))
+    return out[0], out[1]

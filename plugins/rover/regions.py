@@ -1,0 +1,45 @@
+"""Per-region statistics and adjacency over a label image (vectorised)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage as ndi
+
+from rockcat.plugins.rover.meanshift import _unique_edges
+
+
+def region_stats(labels: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (count, mean, std) of ``values`` per label ``0..n-1``."""
+    flat = labels.ravel()
+    v = values.ravel().astype(np.float64)
+    cnt = np.bincount(flat, minlength=n).astype(np.float64)
+    s1 = np.bincount(flat, weights=v, minlength=n)
+    s2 = np.bincount(flat, weights=v * v, minlength=n)
+    mean = s1 / np.maximum(cnt, 1)
+    std = np.sqrt(np.maximum(s2 / np.maximum(cnt, 1) - mean * mean, 0))
+    return cnt, mean, std
+
+
+def adjacency(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return unique adjacent label pairs (a < b), 4-neighbourhood."""
+    return _unique_edges(np.ascontiguousarray(labels, dtype=np.int32))
+
+
+def local_std(img: np.ndarray, size: int = 5) -> np.ndarray:
+    """Return the standard deviation of ``img`` in a ``size`` x ``size`` window."""
+    f = img.astype(np.float64)
+    m = ndi.uniform_filter(f, size)
+    m2 = ndi.uniform_filter(f * f, size)
+    return np.sqrt(np.maximum(m2 - m * m, 0))
+
+
+def relabel_sequential(mask_labels: np.ndarray) -> np.ndarray:
+    """Return labels renumbered 1..k in raster order of first pixel (0 stays 0)."""
+    flat = mask_labels.ravel()
+    ids, first = np.unique(flat, return_index=True)
+    keep = ids != 0
+    ids, first = ids[keep], first[keep]
+    order = ids[np.argsort(first)]
+    lut = np.zeros(int(flat.max()) + 1 if flat.size else 1, np.int32)
+    lut[order] = np.arange(1, order.size + 1, dtype=np.int32)
+    return lut[mask_labels]

@@ -1,0 +1,1 @@
+"""Source plugins: archive scanners that turn files into scenes and load them."""

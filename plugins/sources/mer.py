@@ -1,0 +1,286 @@
+"""``mer`` source: MER (Spirit, Opportunity) Navcam/Pancam/Hazcam FFL products in PDS3.
+
+Finds FFL images (any letter case, attached labels or detached ``.LBL``) anywhere under
+a root, and pairs each with its XYZ product by product ID: type code FFL -> XYL with
+the same spacecraft, camera, clock, site, drive, sequence and eye (the producer and
+version characters may differ). Labels are read with pdr; every claim a label makes
+about its data (pointer, record sizes, line and sample counts, sample type) is checked
+against the file before anything is allocated, and a pointer that leaves the scanned
+root is refused.
+
+Scene state: ``image_dn`` (float32 DN, NaN for MISSING/INVALID_CONSTANT pixels) and,
+with an XYZ product, ``xyz`` (float32 metres, NaN for the (0,0,0) nulls, frame from its
+label). Attributes carry the CAHV model (``camera``), the rover-to-site rotation
+(``to_level``) and the label metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import xarray as xr
+
+from rockcat.camera import quaternion_matrix
+from rockcat.errors import InputError
+from rockcat.plugin import ScanProblem, Source
+from rockcat.scene import Scene, hash_files
+
+#: MER product ID: sc, camera, sclk(9), type(3), site(2), drive(2), sequence(5), eye, filter, producer, version
+PRODUCT_RE = re.compile(
+    r"^(?P<sc>[12])(?P<cam>[NPFRM])(?P<sclk>\d{9})(?P<type>[A-Z]{3})(?P<site>[A-Z0-9]{2})"
+    r"(?P<drive>[A-Z0-9]{2})(?P<seq>[A-Z]\d{4})(?P<eye>[LRNA-Z])(?P<filter>[A-Z0-9])(?P<who>[A-Z_])(?P<ver>[A-Z0-9])$",
+    re.IGNORECASE,
+)
+IMAGE_TYPES = ("FFL",)
+XYZ_TYPE = "XYL"
+SAMPLE_DTYPES = {
+    ("MSB_INTEGER", 16): ">i2", ("MSB_UNSIGNED_INTEGER", 16): ">u2", ("LSB_INTEGER", 16): "<i2",
+    ("LSB_UNSIGNED_INTEGER", 16): "<u2", ("UNSIGNED_INTEGER", 8): "u1", ("MSB_UNSIGNED_INTEGER", 8): "u1",
+    ("IEEE_REAL", 32): ">f4", ("PC_REAL", 32): "<f4", ("MSB_INTEGER", 32): ">i4",
+}
+MAX_PIXELS = 64 * 1024 * 1024  # refuse labels that claim more (a broken or hostile label)
+
+
+def _num(v: Any) -> Any:
+    return v["value"] if isinstance(v, dict) and "value" in v else v
+
+
+def _pairing_key(m: re.Match) -> tuple:
+    g = {k: v.upper() for k, v in m.groupdict().items()}
+    return (g["sc"], g["cam"], g["sclk"], g["site"], g["drive"], g["seq"], g["eye"])
+
+
+def _read_label(path: Path):
+    """Return pdr's Data object for ``path`` with only the label parsed."""
+    import pdr
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return pdr.read(str(path))
+        except Exception as e:  # pdr raises many types for bad labels
+            raise InputError(path, f"unreadable PDS3 label ({type(e).__name__}: {e})") from None
+
+
+def _data_file(label_path: Path, meta, root: Path) -> tuple[Path, int]:
+    """Return the file holding ``IMAGE`` and its byte offset; refuse pointers outside root."""
+    ptr = meta.get("^IMAGE")
+    if ptr is None:
+        raise InputError(label_path, "label has no ^IMAGE pointer")
+    record_bytes = int(_num(meta.get("RECORD_BYTES", 0)) or 0)
+    target, offset = label_path, None
+    if isinstance(ptr, (list, tuple)):
+        name = str(ptr[0])
+        target = (label_path.parent / name)
+        if len(ptr) > 1:
+            offset = ptr[1]
+    elif isinstance(ptr, str):
+        target = label_path.parent / ptr
+        offset = 1
+    else:
+        offset = ptr
+    if isinstance(offset, dict):  # (file, <bytes>) form
+        off_bytes = int(offset["value"]) - 1
+    else:
+        off_bytes = (int(offset or 1) - 1) * record_bytes
+    resolved = target.resolve()
+    if resolved != label_path.resolve():
+        try:
+            resolved.relative_to(root.resolve())
+        except ValueError:
+            raise InputError(label_path, f"^IMAGE points outside the scanned root: {ptr!r}") from None
+        if not resolved.is_file():
+            # PDS volumes may change the case of file names
+            match = [p for p in resolved.parent.glob("*") if p.name.lower() == resolved.name.lower()] if resolved.parent.is_dir() else []
+            if not match:
+                raise InputError(label_path, f"^IMAGE file not found: {target.name}")
+            resolved = match[0]
+    return resolved, off_bytes
+
+
+def _image_layout(path: Path, meta, data_file: Path, offset: int) -> tuple[str, tuple[int, ...]]:
+    """Check the IMAGE object against the file; return (numpy dtype, shape)."""
+    img = meta.get("IMAGE")
+    if img is None:
+        raise InputError(path, "label has no IMAGE object")
+    try:
+        lines, samples = int(_num(img["LINES"])), int(_num(img["LINE_SAMPLES"]))
+        bands = int(_num(img.get("BANDS", 1)))
+        stype, bits = str(img["SAMPLE_TYPE"]).upper(), int(_num(img["SAMPLE_BITS"]))
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(path, f"IMAGE object lacks a valid {e}") from None
+    if min(lines, samples, bands) <= 0 or lines * samples * bands > MAX_PIXELS:
+        raise InputError(path, f"label claims an implausible image size {bands}x{lines}x{samples}")
+    dtype = SAMPLE_DTYPES.get((stype, bits))
+    if dtype is None:
+        raise InputError(path, f"unsupported SAMPLE_TYPE {stype} with SAMPLE_BITS {bits}")
+    prefix = int(_num(img.get("LINE_PREFIX_BYTES", 0)) or 0) + int(_num(img.get("LINE_SUFFIX_BYTES", 0)) or 0)
+    need = offset + bands * lines * (samples * bits // 8 + prefix)
+    size = data_file.stat().st_size
+    if size < need:
+        raise InputError(path, f"file is truncated: label needs {need} bytes from {data_file.name}, file has {size}")
+    return dtype, (bands, lines, samples)
+
+
+def _load_array(path: Path, root: Path, expect_bands: int | None = None) -> tuple[np.ndarray, Any]:
+    """Read the IMAGE of a product as float32 (bands, lines, samples), checked."""
+    data = _read_label(path)
+    meta = data.metadata
+    dfile, offset = _data_file(path, meta, root)
+    dtype, shape = _image_layout(path, meta, dfile, offset)
+    if expect_bands is not None and shape[0] != expect_bands:
+        raise InputError(path, f"expected {expect_bands} band(s), label says {shape[0]}")
+    storage = str(meta["IMAGE"].get("BAND_STORAGE_TYPE", "BAND_SEQUENTIAL")).upper()
+    count = int(np.prod(shape))
+    arr = np.fromfile(dfile, dtype=dtype, count=count, offset=offset)
+    if arr.size != count:
+        raise InputError(path, f"file is truncated: {arr.size} of {count} samples")
+    if storage == "LINE_INTERLEAVED":
+        arr = arr.reshape(shape[1], shape[0], shape[2]).transpose(1, 0, 2)
+    elif storage == "SAMPLE_INTERLEAVED":
+        arr = arr.reshape(shape[1], shape[2], shape[0]).transpose(2, 0, 1)
+    else:
+        arr = arr.reshape(shape)
+    return arr.astype(np.float32), meta
+
+
+def _camera(meta) -> dict | None:
+    g = meta.get("GEOMETRIC_CAMERA_MODEL")
+    if g is None:
+        return None
+    try:
+        comps = [tuple(float(_num(x)) for x in g[f"MODEL_COMPONENT_{i}"]) for i in range(1, 5)]
+    except (KeyError, TypeError, ValueError):
+        return None
+    if any(len(c) != 3 for c in comps) or not all(np.isfinite(c).all() for c in map(np.asarray, comps)):
+        return None
+    return {"c": comps[0], "a": comps[1], "h": comps[2], "v": comps[3],
+            "frame": str(g.get("REFERENCE_COORD_SYSTEM_NAME", "ROVER_FRAME")), "model_type": str(g.get("MODEL_TYPE", "CAHV"))}
+
+
+def label_meta(path: Path, meta) -> dict[str, Any]:
+    """Return the JSON-safe scene metadata rockcat takes from an FFL label."""
+    rmc = meta.get("ROVER_MOTION_COUNTER") or ()
+    site_geom = meta.get("SITE_DERIVED_GEOMETRY_PARMS") or {}
+    rover_cs = meta.get("ROVER_COORDINATE_SYSTEM") or {}
+    out: dict[str, Any] = {
+        "product_id": str(meta.get("PRODUCT_ID", path.stem)).strip('"'),
+        "mission": str(meta.get("INSTRUMENT_HOST_ID", "MER")).strip('"'),
+        "instrument": str(meta.get("INSTRUMENT_ID", "")).strip('"'),
+        "sol": int(_num(meta["PLANET_DAY_NUMBER"])) if "PLANET_DAY_NUMBER" in meta else None,
+        "site": int(rmc[0]) if len(rmc) > 0 else None,
+        "drive": int(rmc[1]) if len(rmc) > 1 else None,
+        "acquired_at": str(meta.get("START_TIME")) if meta.get("START_TIME") else None,
+        "solar_azimuth_deg": float(_num(site_geom["SOLAR_AZIMUTH"])) if "SOLAR_AZIMUTH" in site_geom else None,
+        "solar_elevation_deg": float(_num(site_geom["SOLAR_ELEVATION"])) if "SOLAR_ELEVATION" in site_geom else None,
+        "camera": _camera(meta),
+    }
+    q = rover_cs.get("ORIGIN_ROTATION_QUATERNION")
+    if q is not None and len(q) == 4 and (out["camera"] or {}).get("frame") == "ROVER_FRAME":
+        out["to_level"] = quaternion_matrix(tuple(float(x) for x in q)).tolist()
+    mc = meta.get("IMAGE", {}).get("MISSING_CONSTANT") if meta.get("IMAGE") else None
+    out["missing_constant"] = float(_num(mc)) if mc is not None else 0.0
+    ic = meta.get("IMAGE", {}).get("INVALID_CONSTANT") if meta.get("IMAGE") else None
+    out["invalid_constant"] = float(_num(ic)) if ic is not None else None
+    return out
+
+
+def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
+    """Yield a scene per FFL product under ``root`` (labels only)."""
+    images: dict[tuple, Path] = {}
+    xyzs: dict[tuple, Path] = {}
+    for f in files:
+        suffix = f.suffix.upper()
+        if suffix not in (".IMG", ".LBL"):
+            continue
+        m = PRODUCT_RE.match(f.stem)
+        if not m:
+            continue
+        key = _pairing_key(m)
+        kind = m.group("type").upper()
+        table = images if kind in IMAGE_TYPES else xyzs if kind == XYZ_TYPE else None
+        if table is None:
+            continue
+        # a detached label wins over its data file; the data file is reached by pointer
+        if key in table and table[key].suffix.upper() == ".LBL" and suffix == ".IMG":
+            continue
+        table[key] = f
+    for key, img in sorted(images.items(), key=lambda kv: str(kv[1])):
+        try:
+            data = _read_label(img)
+            meta = data.metadata
+            dfile, offset = _data_file(img, meta, root)
+            _image_layout(img, meta, dfile, offset)
+            info = label_meta(img, meta)
+            inputs = [img] + ([dfile] if dfile.resolve() != img.resolve() else [])
+            xyz = xyzs.get(key)
+            kind = "rover"
+            if xyz is not None:
+                xmeta = _read_label(xyz).metadata
+                xfile, xoff = _data_file(xyz, xmeta, root)
+                _image_layout(xyz, xmeta, xfile, xoff)
+                inputs += [xyz] + ([xfile] if xfile.resolve() != xyz.resolve() else [])
+                info["xyz_product_id"] = str(xmeta.get("PRODUCT_ID", xyz.stem)).strip('"')
+            else:
+                kind = "image"
+            rel = tuple(str(p.relative_to(root)) for p in inputs)
+            info["xyz_path"] = str(xyz.relative_to(root)) if xyz is not None else None
+            yield Scene(
+                scene_id=f"{info['mission']}:{info['product_id']}",
+                kind=kind,
+                source="mer",
+                root=str(root),
+                paths=rel,
+                input_hash=hash_files(inputs),
+                meta=info,
+            )
+        except InputError as e:
+            yield ScanProblem(e.path, e.problem, "mer", "rover")
+        except OSError as e:
+            yield ScanProblem(str(img), f"cannot read: {e.strerror or e}", "mer", "rover")
+
+
+def load(scene: Scene) -> xr.Dataset:
+    """Load a MER scene: ``image_dn`` and, when paired, ``xyz``."""
+    root = Path(scene.root)
+    img_path = scene.path(0)
+    arr, meta = _load_array(img_path, root)
+    dn = arr[0]
+    info = scene.meta
+    invalid = dn == info.get("missing_constant", 0.0)
+    if info.get("invalid_constant") is not None:
+        invalid |= dn == info["invalid_constant"]
+    dn = np.where(invalid, np.nan, dn).astype(np.float32)
+    attrs = {"scene_id": scene.scene_id}
+    if info.get("camera"):
+        attrs["camera"] = json.dumps(info["camera"])
+    if info.get("to_level"):
+        attrs["to_level"] = json.dumps(info["to_level"])
+    ds = xr.Dataset({"image_dn": (("y", "x"), dn, {"units": "DN"})})
+    if info.get("xyz_path"):
+        xyz_path = root / info["xyz_path"]
+        xarr, xmeta = _load_array(xyz_path, root, expect_bands=3)
+        if xarr.shape[1:] != dn.shape:
+            raise InputError(xyz_path, f"XYZ is {xarr.shape[2]}x{xarr.shape[1]}, image is {dn.shape[1]}x{dn.shape[0]}")
+        xyz = np.moveaxis(xarr, 0, -1)
+        dparms = xmeta.get("DERIVED_IMAGE_PARMS") or {}
+        mc = dparms.get("MISSING_CONSTANT", (0.0, 0.0, 0.0))
+        mc = np.asarray([float(_num(v)) for v in (mc if isinstance(mc, (list, tuple)) else (mc,) * 3)], np.float32)
+        null = np.all(xyz == mc, axis=-1) | ~np.isfinite(xyz).all(axis=-1) | (np.abs(xyz) > 1e4).any(axis=-1)
+        xyz = np.where(null[..., None], np.nan, xyz).astype(np.float32)
+        frame = str(dparms.get("REFERENCE_COORD_SYSTEM_NAME", (info.get("camera") or {}).get("frame", "ROVER_FRAME")))
+        if null.all():
+            attrs["xyz_note"] = "all-null XYZ: processed image-only"
+        else:
+            ds["xyz"] = (("y", "x", "xyz"), xyz, {"units": "m", "frame": frame, "axes": "x y z (z down)"})
+    ds.attrs.update(attrs)
+    return ds
+
+
+SOURCE = Source(name="mer", version="1.0", scan=scan, load=load,
+                doc="MER FFL images (PDS3, attached or detached labels) paired with XYL products")

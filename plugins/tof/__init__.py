@@ -1,0 +1,1 @@
+"""Stages of the TOF rock-pile pipeline (McKinnon & Marshall)."""

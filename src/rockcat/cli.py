@@ -1,0 +1,283 @@
+"""The ``rockcat`` command line.
+
+Errors are one line on stderr and a non-zero exit (2 for bad input or configuration,
+1 for anything unexpected); ``--verbose`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from rockcat.errors import RockcatError
+
+DEFAULT_CATALOG = os.environ.get("ROCKCAT_CATALOG", "rockcat-catalog")
+
+
+def _console():
+    from rich.console import Console
+
+    return Console()
+
+
+def cmd_plugins(args) -> int:
+    from rich.table import Table
+
+    from rockcat.config import DEFAULT_PLUGINS
+    from rockcat.plugin import PIPELINES, param_fields, sources, stages_for
+
+    con = _console()
+    for pipeline, slots in PIPELINES.items():
+        for slot in slots:
+            full = f"{pipeline}/{slot}"
+            found = stages_for(full)
+            if not found:
+                con.print(f"[bold]{full}[/]: (no plugin installed)")
+                continue
+            for name, st in found.items():
+                mark = " (default)" if DEFAULT_PLUGINS.get(full) == name else ""
+                t = Table(title=f"{full}: {name} v{st.version}{mark} — {st.doc}", title_justify="left")
+                t.add_column("parameter")
+                t.add_column("default")
+                t.add_column("meaning / units")
+                for n, _typ, default, help_ in param_fields(st.params):
+                    t.add_row(n, repr(default), help_)
+                con.print(t)
+    con.print("[bold]sources[/]: " + ", ".join(f"{n} v{s.version} ({s.doc})" for n, s in sources().items()))
+    return 0
+
+
+def cmd_scan(args) -> int:
+    from rich.table import Table
+
+    from rockcat.config import load_config
+    from rockcat.plugin import sources
+    from rockcat.scan import scan_roots
+
+    cfg = load_config(args.config)
+    t0 = time.perf_counter()
+    res = scan_roots(args.roots, {n: s for n, s in sources().items() if n in cfg.source_names})
+    dt = time.perf_counter() - t0
+    t = Table(title=f"{len(res.scenes)} scenes in {dt:.2f} s", title_justify="left")
+    for c in ("scene", "kind", "source", "sol", "inputs"):
+        t.add_column(c)
+    for s in res.scenes[: args.limit]:
+        t.add_row(s.scene_id, s.kind, s.source, str(s.meta.get("sol", "")), ", ".join(s.paths))
+    con = _console()
+    con.print(t)
+    if len(res.scenes) > args.limit:
+        con.print(f"... and {len(res.scenes) - args.limit} more")
+    for p in res.problems:
+        con.print(f"[red]bad input[/] {p.path}: {p.problem}")
+    return 0
+
+
+def _run(roots, catalog, config, workers, address, force, retry_failed, progress) -> dict:
+    from rockcat.config import load_config
+
+    load_config(config)  # refuse a bad configuration before anything starts
+    from rockcat.workflows.flow import reprocess
+
+    return reprocess(roots=[str(r) for r in roots], catalog=str(catalog), config=config, workers=workers,
+                     dask_address=address, force=force, retry_failed=retry_failed, progress=progress)
+
+
+def _print_summary(summary: dict) -> None:
+    from rich.table import Table
+
+    t = Table(title=f"run {summary['run_id']}: {summary['seconds']:.1f} s (scan {summary['scan_seconds']:.1f} s)",
+              title_justify="left")
+    for c in ("kind", "ok", "failed", "skipped", "rocks"):
+        t.add_column(c)
+    for kind, c in sorted(summary["per_kind"].items()):
+        t.add_row(kind, str(c["ok"]), str(c["failed"]), str(c["skipped"]), str(c["rocks"]))
+    t.add_row("all", str(summary["ok"]), str(summary["failed"]), str(summary["skipped"]), str(summary["rocks"]))
+    con = _console()
+    con.print(t)
+    for f in summary["failures"][:20]:
+        con.print(f"[red]failed[/] {f['scene_id']} [{f['stage']}]: {f['error']}")
+    if len(summary["failures"]) > 20:
+        con.print(f"... {len(summary['failures']) - 20} more failures: see the scenes table")
+
+
+def cmd_run(args) -> int:
+    summary = _run(args.roots, args.catalog, args.config, args.workers, args.dask_address, args.force,
+                   args.retry_failed, progress=not args.no_progress and sys.stderr.isatty())
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_summary(summary)
+    return 0
+
+
+def cmd_synth(args) -> int:
+    from rockcat.synth.archive import synth
+
+    t0 = time.perf_counter()
+    res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook)
+    dt = time.perf_counter() - t0
+    per = [r["total_s"] for r in res]
+    print(f"wrote {len(res)} scenes to {args.out}/archive (truth in {args.out}/truth) in {dt:.1f} s"
+          + (f", {sum(per) / len(per):.2f} s per scene" if per else ""))
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from rockcat.synth.archive import synth
+
+    out = Path(args.out)
+    con = _console()
+    if not (out / "archive").exists():
+        con.print(f"generating a demo archive: {args.rover} rover scenes, {args.tof} TOF frames -> {out}/archive")
+        synth(out, args.rover, args.tof, seed=args.seed, size=args.size)
+    catalog = out / "catalog"
+    summary = _run([out / "archive"], catalog, args.config, args.workers, None, False, False,
+                   progress=sys.stderr.isatty())
+    _print_summary(summary)
+    from rockcat.catalog.query import query
+
+    t = query(catalog, "SELECT source_kind, count(*) AS rocks, round(median(diameter_m), 3) AS median_d_m, "
+                       "round(max(diameter_m), 3) AS max_d_m FROM rocks GROUP BY 1 ORDER BY 1")
+    con.print(t.to_pandas().to_string(index=False))
+    from rockcat.catalog.show import show_scene
+
+    pics = out / "pictures"
+    first = query(catalog, "SELECT scene_id FROM scenes WHERE status = 'ok' ORDER BY scene_id LIMIT 1").column(0).to_pylist()
+    for sid in first:
+        path = show_scene(catalog, sid, pics / f"{sid.replace(':', '_')}.png")
+        con.print(f"picture: {path}")
+    con.print(f"catalogue: {catalog}  (try: rockcat query --catalog {catalog} \"SELECT * FROM rocks LIMIT 5\")")
+    return 0
+
+
+def cmd_query(args) -> int:
+    from rockcat.catalog.query import query
+
+    t = query(args.catalog, args.sql)
+    if args.parquet:
+        import pyarrow.parquet as pq
+
+        pq.write_table(t, args.parquet)
+        print(f"{t.num_rows} rows -> {args.parquet}")
+    elif args.csv:
+        t.to_pandas().to_csv(sys.stdout, index=False)
+    else:
+        import pandas as pd
+
+        with pd.option_context("display.max_rows", args.max_rows, "display.width", 200, "display.max_columns", 30):
+            print(t.to_pandas().to_string(index=False, max_rows=args.max_rows))
+    return 0
+
+
+def cmd_show(args) -> int:
+    from rockcat.catalog.show import show_scene
+
+    out = args.out or f"{args.scene_id.replace(':', '_').replace('/', '_')}.png"
+    print(show_scene(args.catalog, args.scene_id, Path(out), masks=args.masks))
+    return 0
+
+
+def cmd_eval(args) -> int:
+    from rockcat.evaluate import evaluate, format_report
+
+    rep = evaluate(args.catalog, args.truth, args.min_width, args.max_range)
+    print(json.dumps(rep, indent=2) if args.json else format_report(rep))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rockcat", description="Rock catalogues from mission data archives.")
+    p.add_argument("--verbose", "-v", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("plugins", help="list pipeline slots, plugins, versions and parameter defaults")
+    s.set_defaults(func=cmd_plugins)
+
+    s = sub.add_parser("scan", help="list the scenes under archive roots (labels only)")
+    s.add_argument("roots", nargs="+")
+    s.add_argument("--config")
+    s.add_argument("--limit", type=int, default=50)
+    s.set_defaults(func=cmd_scan)
+
+    s = sub.add_parser("run", help="process archives into a catalogue (Prefect flow on Dask)")
+    s.add_argument("roots", nargs="+")
+    s.add_argument("--catalog", required=True)
+    s.add_argument("--config", help="pipeline configuration (TOML)")
+    s.add_argument("--workers", type=int, help="local Dask worker processes (default: one per core; 0: in process)")
+    s.add_argument("--dask-address", help="use a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    s.add_argument("--force", action="store_true", help="reprocess every scene")
+    s.add_argument("--retry-failed", action="store_true", help="retry scenes that failed before")
+    s.add_argument("--no-progress", action="store_true")
+    s.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("synth", help="write a synthetic archive with ground truth")
+    s.add_argument("out")
+    s.add_argument("--rover", type=int, default=8)
+    s.add_argument("--tof", type=int, default=0)
+    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--size", type=int, default=1024)
+    s.add_argument("--quicklook", action="store_true", help="also write PNG quick-looks of the first scenes")
+    s.set_defaults(func=cmd_synth)
+
+    s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")
+    s.add_argument("catalog")
+    s.add_argument("truth")
+    s.add_argument("--min-width", type=float, default=0.10, help="evaluated rocks: width at least (m)")
+    s.add_argument("--max-range", type=float, default=20.0, help="evaluated rocks: range at most (m)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_eval)
+
+    s = sub.add_parser("demo", help="generate a demo archive, catalogue it, summarise")
+    s.add_argument("--out", default="demo")
+    s.add_argument("--rover", type=int, default=4)
+    s.add_argument("--tof", type=int, default=0)
+    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("--size", type=int, default=1024)
+    s.add_argument("--workers", type=int)
+    s.add_argument("--config")
+    s.set_defaults(func=cmd_demo)
+
+    s = sub.add_parser("query", help="read-only SQL on the catalogue (views rocks, scenes)")
+    s.add_argument("sql")
+    s.add_argument("--catalog", default=DEFAULT_CATALOG)
+    s.add_argument("--csv", action="store_true")
+    s.add_argument("--parquet", metavar="FILE")
+    s.add_argument("--max-rows", type=int, default=60)
+    s.set_defaults(func=cmd_query)
+
+    s = sub.add_parser("show", help="draw a scene's rocks, ellipses and axes to a PNG")
+    s.add_argument("scene_id")
+    s.add_argument("--catalog", default=DEFAULT_CATALOG)
+    s.add_argument("--out")
+    s.add_argument("--masks", action="store_true", help="re-run the pipeline to draw sky and shadow masks too")
+    s.set_defaults(func=cmd_show)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except RockcatError as e:
+        if args.verbose:
+            raise
+        print(f"rockcat: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rockcat: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # one clear line, not a traceback
+        if args.verbose:
+            raise
+        print(f"rockcat: error: {type(e).__name__}: {e} (use --verbose for the traceback)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

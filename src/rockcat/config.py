@@ -1,0 +1,139 @@
+"""Pipeline configuration: which plugin fills each slot, with which parameters.
+
+A configuration file is TOML with one table per slot of each pipeline::
+
+    [rover.segment]
+    plugin = "meanshift"        # optional: the default plugin of the slot
+    range_radius = 8.0          # any other key overrides a parameter
+
+    [tof.score]
+    feature_sizes = [0.6, 0.4]
+
+    [sources]
+    enabled = ["mer", "tof"]    # optional: which source plugins scan (default: all)
+
+Everything is checked before any scene runs; an unknown pipeline, slot, plugin or
+parameter, or a value of the wrong type, raises :class:`ConfigError` naming what is
+valid. The resolved configuration is canonical JSON; its hash (per pipeline) travels
+with every catalogue row, so a changed parameter reprocesses exactly the scenes of
+the pipeline it belongs to.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rockcat.errors import ConfigError
+from rockcat.plugin import PIPELINES, Stage, make_params, sources, stages, stages_for
+
+#: The plugin each slot runs unless the configuration picks another.
+DEFAULT_PLUGINS: dict[str, str] = {
+    "rover/segment": "meanshift",
+    "rover/classify": "di-classify",
+    "rover/plane-fit": "di-plane-fit",
+    "rover/merge": "di-merge",
+    "rover/shape": "di-shape",
+    "tof/preprocess": "mm-preprocess",
+    "tof/score": "mm-score",
+    "tof/segment": "mm-segment",
+    "tof/classify": "mm-classify",
+    "tof/shape": "mm-shape",
+}
+
+
+@dataclass(frozen=True)
+class ResolvedStage:
+    """One slot of a resolved pipeline: the plugin and its parameter instance."""
+
+    slot: str
+    stage: Stage
+    params: Any
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "slot": self.slot,
+            "plugin": self.stage.name,
+            "version": self.stage.version,
+            "params": dataclasses.asdict(self.params),
+        }
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """The resolved configuration of every pipeline, plus the enabled sources."""
+
+    pipelines: dict[str, tuple[ResolvedStage, ...]]
+    source_names: tuple[str, ...]
+    missing: tuple[str, ...] = ()  # slots with no installed plugin (pipeline unusable)
+
+    def describe(self, pipeline: str) -> dict[str, Any]:
+        """Return the JSON-safe description of one pipeline (what its hash covers)."""
+        return {"pipeline": pipeline, "stages": [r.describe() for r in self.pipelines.get(pipeline, ())]}
+
+    def pipeline_hash(self, pipeline: str) -> str:
+        """Return a 16-hex-digit hash of the pipeline's plugins, versions and parameters."""
+        text = json.dumps(self.describe(pipeline), sort_keys=True, default=str)
+        return hashlib.blake2b(text.encode(), digest_size=8).hexdigest()
+
+    def to_json(self) -> str:
+        return json.dumps({p: self.describe(p) for p in self.pipelines}, sort_keys=True, default=str)
+
+
+def load_config(path: str | Path | None) -> PipelineConfig:
+    """Read and resolve a TOML configuration (``None``: all defaults)."""
+    raw: dict[str, Any] = {}
+    if path is not None:
+        p = Path(path)
+        try:
+            raw = tomllib.loads(p.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{p}: configuration file not found") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ConfigError(f"{p}: not valid TOML: {e}") from None
+    return resolve(raw)
+
+
+def resolve(raw: dict[str, Any]) -> PipelineConfig:
+    """Resolve a configuration mapping (the parsed TOML) against installed plugins."""
+    raw = dict(raw)
+    src_table = raw.pop("sources", {})
+    all_sources = sources()
+    enabled = tuple(src_table.get("enabled", list(all_sources)))
+    for name in enabled:
+        if name not in all_sources:
+            raise ConfigError(f"[sources] unknown source plugin {name!r}; valid: {', '.join(all_sources)}")
+    for key in raw:
+        if key not in PIPELINES:
+            raise ConfigError(f"unknown pipeline [{key}]; valid: {', '.join(PIPELINES)}, sources")
+    installed = stages()
+    pipelines: dict[str, tuple[ResolvedStage, ...]] = {}
+    missing: list[str] = []
+    for pipeline, slots in PIPELINES.items():
+        table = raw.get(pipeline, {})
+        for key in table:
+            if key not in slots:
+                raise ConfigError(f"[{pipeline}] unknown slot {key!r}; valid: {', '.join(slots)}")
+        resolved = []
+        for slot in slots:
+            full = f"{pipeline}/{slot}"
+            opts = dict(table.get(slot, {}))
+            name = opts.pop("plugin", DEFAULT_PLUGINS.get(full))
+            candidates = stages_for(full)
+            if name not in installed or installed[name].slot != full:
+                if "plugin" not in table.get(slot, {}) and not candidates:
+                    missing.append(full)
+                    continue
+                raise ConfigError(
+                    f"[{pipeline}.{slot}] unknown plugin {name!r}; valid: {', '.join(candidates) or '(none installed)'}"
+                )
+            stage = installed[name]
+            resolved.append(ResolvedStage(full, stage, make_params(stage, opts)))
+        if len(resolved) == len(slots):
+            pipelines[pipeline] = tuple(resolved)
+    return PipelineConfig(pipelines, enabled, tuple(missing))

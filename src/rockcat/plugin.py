@@ -1,0 +1,183 @@
+"""Stage and source plugin protocol, and discovery through entry points.
+
+A stage plugin is a :class:`Stage`: a name, the slot it fills (``"rover/segment"``),
+a version, a parameter dataclass whose defaults are the published values, and one
+function ``run(state, params) -> state`` over the scene state (an ``xarray.Dataset``).
+A source plugin is a :class:`Source`: it claims files of a scanned tree as
+:class:`~rockcat.scene.Scene` records and loads a scene into its initial state.
+
+Built-ins and third-party plugins register the same way, as objects named in the
+``rockcat.stages`` / ``rockcat.sources`` entry-point groups of their package's
+``pyproject.toml``. Nothing else is ever imported: plugins load only from installed
+entry points, never from files found in an archive.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from functools import cache
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import xarray as xr
+
+from rockcat.errors import ConfigError
+from rockcat.scene import Scene
+
+STAGE_GROUP = "rockcat.stages"
+SOURCE_GROUP = "rockcat.sources"
+
+#: The slots of each pipeline, in execution order.
+PIPELINES: dict[str, tuple[str, ...]] = {
+    "rover": ("segment", "classify", "plane-fit", "merge", "shape"),
+    "tof": ("preprocess", "score", "segment", "classify", "shape"),
+}
+#: Which pipeline a scene kind runs. ``image`` scenes take the rover pipeline
+#: image-only (the plane-fit stage passes them through: there is no XYZ).
+KIND_PIPELINE: dict[str, str] = {"rover": "rover", "image": "rover", "tof": "tof"}
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A stage plugin. ``slot`` is ``"<pipeline>/<slot>"``, e.g. ``"rover/segment"``."""
+
+    name: str
+    slot: str
+    version: str
+    params: type
+    run: Callable[[xr.Dataset, Any], xr.Dataset]
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        pipeline, _, slot = self.slot.partition("/")
+        if pipeline not in PIPELINES or slot not in PIPELINES[pipeline]:
+            valid = ", ".join(f"{p}/{s}" for p, ss in PIPELINES.items() for s in ss)
+            raise ValueError(f"stage {self.name!r}: unknown slot {self.slot!r}; valid: {valid}")
+        if not dataclasses.is_dataclass(self.params):
+            raise TypeError(f"stage {self.name!r}: params must be a dataclass type")
+
+
+@dataclass(frozen=True)
+class Source:
+    """A source plugin: finds scenes among a tree's files and loads them."""
+
+    name: str
+    version: str
+    scan: Callable[[Path, list[Path]], Iterable[Scene | "ScanProblem"]]
+    load: Callable[[Scene], xr.Dataset]
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class ScanProblem:
+    """A file a source recognised but cannot turn into a scene (bad label, ...).
+
+    The workflow records it as a failed scene (``scene_id`` defaults to the file's
+    stem under the source's name), so a bad file is visible in the ``scenes`` table.
+    """
+
+    path: str
+    problem: str
+    source: str = ""
+    kind: str = "rover"
+
+
+def param_fields(params_type: type) -> list[tuple[str, type, Any, str]]:
+    """Return ``(name, type, default, help)`` for each field of a parameter dataclass.
+
+    ``help`` comes from the field's ``metadata["help"]`` (units and source).
+    """
+    hints = typing.get_type_hints(params_type)
+    out = []
+    for f in dataclasses.fields(params_type):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        out.append((f.name, hints[f.name], default, f.metadata.get("help", "")))
+    return out
+
+
+def _coerce(stage: str, name: str, typ: type, value: Any) -> Any:
+    """Check ``value`` against the field type; ints are accepted for floats."""
+    origin = typing.get_origin(typ)
+    if origin is typing.Literal:
+        choices = typing.get_args(typ)
+        if value not in choices:
+            raise ConfigError(f"{stage}: parameter {name}={value!r} must be one of {list(choices)}")
+        return value
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{stage}: parameter {name} must be a list, got {type(value).__name__}")
+        (inner, *_) = typing.get_args(typ) or (Any,)
+        return tuple(_coerce(stage, name, inner, v) for v in value) if origin is tuple else list(value)
+    if origin is typing.Union or str(origin) == "<class 'types.UnionType'>":
+        args = typing.get_args(typ)
+        if value is None and type(None) in args:
+            return None
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _coerce(stage, name, a, value)
+            except ConfigError:
+                pass
+        raise ConfigError(f"{stage}: parameter {name}={value!r} must be {typ}")
+    if typ is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if typ is Any:
+        return value
+    if isinstance(typ, type) and not isinstance(value, typ) or (typ is not bool and isinstance(value, bool)):
+        raise ConfigError(
+            f"{stage}: parameter {name}={value!r} has type {type(value).__name__}, expected {typ.__name__}"
+        )
+    return value
+
+
+def make_params(stage: Stage, overrides: dict[str, Any]) -> Any:
+    """Return ``stage.params`` built from its defaults and ``overrides``.
+
+    Raises :class:`ConfigError` naming the valid parameters for an unknown name or a
+    value of the wrong type.
+    """
+    fields = {n: t for n, t, _, _ in param_fields(stage.params)}
+    kwargs = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            raise ConfigError(
+                f"{stage.slot} plugin {stage.name!r}: unknown parameter {key!r}; valid: {', '.join(fields)}"
+            )
+        kwargs[key] = _coerce(f"{stage.slot} plugin {stage.name!r}", key, fields[key], value)
+    try:
+        return stage.params(**kwargs)
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"{stage.slot} plugin {stage.name!r}: {e}") from e
+
+
+@cache
+def stages() -> dict[str, Stage]:
+    """Return every installed stage plugin by name (entry-point group ``rockcat.stages``)."""
+    return _load(STAGE_GROUP, Stage)
+
+
+@cache
+def sources() -> dict[str, Source]:
+    """Return every installed source plugin by name (entry-point group ``rockcat.sources``)."""
+    return _load(SOURCE_GROUP, Source)
+
+
+def _load(group: str, cls: type) -> dict:
+    found = {}
+    for ep in entry_points(group=group):
+        obj = ep.load()
+        if not isinstance(obj, cls):
+            raise ConfigError(f"entry point {ep.name} = {ep.value} in {group} is not a rockcat {cls.__name__}")
+        if obj.name != ep.name:
+            raise ConfigError(f"entry point {ep.name} = {ep.value}: plugin calls itself {obj.name!r}")
+        found[ep.name] = obj
+    return dict(sorted(found.items()))
+
+
+def stages_for(slot: str) -> dict[str, Stage]:
+    """Return the installed stage plugins that fill ``slot`` (``"rover/segment"``)."""
+    return {n: s for n, s in stages().items() if s.slot == slot}

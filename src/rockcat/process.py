@@ -1,0 +1,143 @@
+"""Running one scene through its pipeline: load, stages, catalogue rows.
+
+This is what a Dask worker executes; it never talks to Prefect.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from typing import Any
+
+import pyarrow as pa
+import xarray as xr
+
+from rockcat.config import PipelineConfig
+from rockcat.errors import InputError, RockcatError
+from rockcat.plugin import KIND_PIPELINE, sources
+from rockcat.scene import Scene
+
+#: Errors worth a retry: the file system or network hiccupped, not the data.
+TRANSIENT = (TimeoutError, ConnectionError, BlockingIOError, InterruptedError)
+
+
+@dataclass
+class SceneOutcome:
+    """What processing one scene produced: its record and (when ok) its rocks."""
+
+    scene: Scene
+    status: str
+    rocks: pa.Table | None
+    error_type: str | None = None
+    error: str | None = None
+    error_stage: str | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    image_only: bool | None = None
+    imaged_area_m2: float | None = None
+    processed_at: datetime = field(default_factory=lambda: datetime.now(timezone.utc))
+    traceback: str | None = None
+
+    @property
+    def n_rocks(self) -> int:
+        return 0 if self.rocks is None else self.rocks.num_rows
+
+
+def run_pipeline(scene: Scene, config: PipelineConfig) -> tuple[xr.Dataset, dict[str, float]]:
+    """Load ``scene`` and run every stage; return the final state and seconds per stage.
+
+    Raises the first error, annotated with ``rockcat_stage`` naming the slot.
+    """
+    pipeline = KIND_PIPELINE[scene.kind]
+    if pipeline not in config.pipelines:
+        raise RockcatError(f"no installed plugins for the {pipeline} pipeline slots {list(config.missing)}")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    try:
+        state = sources()[scene.source].load(scene)
+    except Exception as e:
+        e.rockcat_stage = f"load ({scene.source})"  # type: ignore[attr-defined]
+        raise
+    timings["load"] = time.perf_counter() - t0
+    for rs in config.pipelines[pipeline]:
+        t0 = time.perf_counter()
+        try:
+            state = rs.stage.run(state, rs.params)
+        except Exception as e:
+            e.rockcat_stage = f"{rs.slot} ({rs.stage.name})"  # type: ignore[attr-defined]
+            raise
+        timings[rs.slot.split("/", 1)[1]] = time.perf_counter() - t0
+    return state, timings
+
+
+def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: int = 2) -> SceneOutcome:
+    """Process one scene; never raises for a bad scene (the outcome records the error)."""
+    from rockcat.catalog.rows import imaged_area, rocks_table
+
+    t_start = time.perf_counter()
+    for attempt in range(retries + 1):
+        try:
+            state, timings = run_pipeline(scene, config)
+            t0 = time.perf_counter()
+            pipeline = KIND_PIPELINE[scene.kind]
+            table = rocks_table(state, scene, config.pipeline_hash(pipeline), run_id)
+            timings["catalog"] = time.perf_counter() - t0
+            timings["total"] = time.perf_counter() - t_start
+            return SceneOutcome(scene, "ok", table, timings=timings, image_only="xyz" not in state,
+                                imaged_area_m2=imaged_area(state, config))
+        except TRANSIENT:
+            if attempt < retries:
+                time.sleep(0.5 * (attempt + 1))
+                continue
+            return _failed(scene, t_start)
+        except Exception:  # one bad scene never stops a run
+            return _failed(scene, t_start)
+    raise AssertionError("unreachable")
+
+
+def _failed(scene: Scene, t_start: float) -> SceneOutcome:
+    import sys
+
+    e = sys.exc_info()[1]
+    assert e is not None
+    stage = getattr(e, "rockcat_stage", None)
+    if isinstance(e, InputError):
+        msg = str(e)
+    else:
+        msg = f"{scene.path(0)}: {type(e).__name__}: {e}"
+    msg = " ".join(msg.split())[:2000]
+    return SceneOutcome(scene, "failed", None, error_type=type(e).__name__, error=msg, error_stage=stage,
+                        timings={"total": time.perf_counter() - t_start}, traceback=traceback.format_exc())
+
+
+def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | None) -> dict[str, Any]:
+    """Return the ``scenes`` record of an outcome (``SCENES_SCHEMA``)."""
+    s = outcome.scene
+    pipeline = KIND_PIPELINE[s.kind]
+    return {
+        "scene_id": s.scene_id,
+        "source_kind": s.kind,
+        "source": s.source,
+        "root": s.root,
+        "source_paths": list(s.paths),
+        "product_id": s.meta.get("product_id"),
+        "mission": s.meta.get("mission"),
+        "sol": s.meta.get("sol"),
+        "input_hash": s.input_hash,
+        "pipeline_hash": config.pipeline_hash(pipeline),
+        "pipeline": json.dumps(config.describe(pipeline), sort_keys=True, default=str),
+        "status": outcome.status,
+        "error_type": outcome.error_type,
+        "error": outcome.error,
+        "error_stage": outcome.error_stage,
+        "image_only": outcome.image_only,
+        "n_rocks": outcome.n_rocks,
+        "imaged_area_m2": outcome.imaged_area_m2,
+        "timings": list(outcome.timings.items()),
+        "seconds": outcome.timings.get("total"),
+        "run_id": live_run_id,
+        "processed_at": outcome.processed_at,
+        "scene_json": s.to_json(),
+    }

@@ -1,0 +1,52 @@
+"""Scanning archive trees for scenes (labels only: fast)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rockcat.plugin import ScanProblem, Source
+from rockcat.scene import Scene
+
+
+@dataclass
+class ScanResult:
+    """Scenes found under the roots, and files a source recognised but refused."""
+
+    scenes: list[Scene] = field(default_factory=list)
+    problems: list[ScanProblem] = field(default_factory=list)
+
+
+def list_files(root: Path) -> list[Path]:
+    """Return every regular file under ``root``; symbolic links are not followed (no
+    loops, nothing outside the tree), hidden folders are skipped."""
+    out: list[Path] = []
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
+        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
+        base = Path(dirpath)
+        for name in sorted(filenames):
+            p = base / name
+            if not p.is_symlink() and p.is_file():
+                out.append(p)
+    return out
+
+
+def scan_roots(roots: list[str | Path], sources: dict[str, Source]) -> ScanResult:
+    """Scan each root with each source; scene ids are unique (first root wins)."""
+    result = ScanResult()
+    seen: set[str] = set()
+    for root in roots:
+        r = Path(root).resolve()
+        if not r.is_dir():
+            result.problems.append(ScanProblem(str(root), "not a directory"))
+            continue
+        files = list_files(r)
+        for src in sources.values():
+            for item in src.scan(r, files):
+                if isinstance(item, ScanProblem):
+                    result.problems.append(item)
+                elif item.scene_id not in seen:
+                    seen.add(item.scene_id)
+                    result.scenes.append(item)
+    return result

@@ -1,0 +1,1 @@
+"""Synthetic mission archives with exact ground truth (``rockcat synth``)."""

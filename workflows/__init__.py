@@ -1,0 +1,1 @@
+"""Archive reprocessing: the Prefect flow and the Dask execution engine under it."""

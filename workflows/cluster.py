@@ -1,0 +1,43 @@
+"""Getting a Dask client: a LocalCluster sized to the machine, or an existing scheduler."""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from typing import Iterator
+
+
+def default_workers() -> int:
+    """Return the default worker count: one process per core."""
+    return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def dask_client(workers: int | None = None, address: str | None = None) -> Iterator[object]:
+    """Yield a ``distributed.Client``.
+
+    With ``address`` (``tcp://host:8786``) it connects to a running ``dask scheduler``:
+    moving from a laptop to a cluster changes only that. Otherwise it starts a
+    LocalCluster of ``workers`` single-threaded worker processes on 127.0.0.1, each
+    with its compiled kernels limited to its share of the cores, and no dashboard.
+    """
+    from distributed import Client, LocalCluster
+
+    if address:
+        client = Client(address, timeout="30s")
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or default_workers()
+    threads = max(1, (os.cpu_count() or 1) // n)
+    env = {"NUMBA_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads), "OPENBLAS_NUM_THREADS": str(threads)}
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None, env=env, silence_logs=40)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
