@@ -136,9 +136,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     cand = small & ~shadow
     large = obj & ~small
     image_only = "xyz" not in state
+    bg_mask = seg == background
+    keep = _contrast_keep(seg, cand, bg_mask, img8, p)
     if image_only and p.image_only_filter:
-        bg_mask = seg == background
-        keep = _contrast_keep(seg, cand, bg_mask, img8, p)
         a, b = adjacency(seg)
         touches_shadow = np.zeros(n, bool)
         m = shadow[a] & cand[b]
@@ -157,6 +157,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     return state.assign(
         sky=(("y", "x"), sky_r[seg], {"description": "sky (excluded)"}),
         shadow=(("y", "x"), shadow[seg], {"description": "shadow objects"}),
+        contrast_ok=(("y", "x"), (keep & cand)[seg], {"description": "candidate stands out from its ring"}),
         small_cand=(("y", "x"), relabel_sequential(small_lab.astype(np.int32)), {"description": "small-rock candidates"}),
         pf_objects=(("y", "x"), relabel_sequential(np.where(pf, seg + 1, 0).astype(np.int32)),
                     {"description": "large objects and shadows for the plane fit"}),

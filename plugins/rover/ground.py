@@ -39,6 +39,16 @@ def height_above(xyz: np.ndarray, coef: np.ndarray) -> np.ndarray:
     return (a * xyz[..., 0] + b * xyz[..., 1] + c - xyz[..., 2]) / np.sqrt(a * a + b * b + 1.0)
 
 
+def ground_noise(heights: np.ndarray) -> float:
+    """Return a robust noise level (m) of ground heights: 1.4826 x the median absolute
+    deviation from the median of the points' heights above the fitted plane. Rocks
+    cover a minority of a twice-expanded rectangle, so they barely move it."""
+    h = heights[np.isfinite(heights)]
+    if h.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(h - np.median(h))))
+
+
 def expanded_rect(sl: tuple[slice, slice], shape: tuple[int, int], factor: float = 2.0) -> tuple[slice, slice]:
     """Return the bounding rectangle ``sl`` grown to ``factor`` times its size, centred."""
     out = []
@@ -47,3 +57,18 @@ def expanded_rect(sl: tuple[slice, slice], shape: tuple[int, int], factor: float
         grow = int(np.ceil(size * (factor - 1) / 2.0))
         out.append(slice(max(s.start - grow, 0), min(s.stop + grow, n)))
     return out[0], out[1]
+
+
+def touches_rect_border(mask: np.ndarray, big: tuple[slice, slice], shape: tuple[int, int]) -> bool:
+    """True when ``mask`` (cropped to ``big``) reaches an edge of the rectangle that is
+    not also an edge of the image."""
+    r, c = big
+    if r.start > 0 and mask[0].any():
+        return True
+    if r.stop < shape[0] and mask[-1].any():
+        return True
+    if c.start > 0 and mask[:, 0].any():
+        return True
+    if c.stop < shape[1] and mask[:, -1].any():
+        return True
+    return False

@@ -4,8 +4,17 @@ Where a small (image) candidate overlaps a large (range-based) one the range-bas
 one wins (Gor et al.). With XYZ, every rock then gets its own local ground plane
 (its rectangle expanded twice, refitted under the plane) and is dropped when its
 centroid is more than ``max_range_m`` from the camera centre (CAHV C, same frame as
-the XYZ) or the height difference inside it (98th minus 2nd percentile of its
-points' heights above that plane) is under ``min_relief_m``.
+the XYZ) or the height difference inside it (98th minus 2nd percentile of the
+heights above that plane of its points and of a 2-pixel rim, so that its base is
+included) is under ``min_relief_m``.
+
+Beyond the paper, with XYZ: image objects (small candidates and shadows) take the
+plane-fit stage's elevation test. An object standing significantly above its
+surroundings (z >= ``min_z``) is part of a rock — a lit face, or a self-shadowed
+face, which unlike a cast shadow is off the ground; adjacent such objects are joined
+into one rock. An object range could have resolved but that is not elevated is soil
+and dropped. An object too small or too far for range to tell keeps the image
+verdict (it stands out from its surroundings: classify's contrast test).
 """
 
 from __future__ import annotations
@@ -23,25 +32,49 @@ from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above
 
 @dataclass(frozen=True)
 class MergeParams:
-    """Candidate tests (Di et al. defaults)."""
+    """Candidate tests (Di et al. defaults; ``min_z`` and ``max_overlap`` ours)."""
 
     max_range_m: float = field(default=30.0, metadata={"help": "drop rocks farther from the camera (m)"})
     min_relief_m: float = field(default=0.05, metadata={"help": "drop rocks with a smaller height difference (m)"})
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor for a rock's ground plane"})
     refits: int = field(default=3, metadata={"help": "ground refits under the plane"})
     min_points: int = field(default=10, metadata={"help": "valid XYZ points a rock needs"})
+    min_z: float = field(default=3.0, metadata={"help": "image object elevated: mean height / standard error"})
+    max_overlap: float = field(default=0.3, metadata={"help": "image candidate overlapping range ones more: dropped"})
+
+
+def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
+    """Return labels (1..k) of image-based rock candidates after the elevation test."""
+    small = state["small_cand"].values > 0
+    if "xyz" not in state:
+        return state["small_cand"].values
+    shadow = state["shadow"].values
+    z = state["object_z"].values
+    resolvable = state["object_resolvable"].values
+    elevated = np.isfinite(z) & (z >= p.min_z)
+    keep = (small | shadow) & elevated
+    keep |= small & ~resolvable & ~np.isfinite(z) & state["contrast_ok"].values
+    keep |= small & ~resolvable & np.isfinite(z) & (z > 0) & state["contrast_ok"].values
+    lab, _ = ndi.label(keep, structure=np.ones((3, 3)))
+    return lab.astype(np.int32)
 
 
 def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     """Add ``rocks`` (int32 labels 1..k) and per-rock ``method``, ``relief_m``,
     ``range_m`` and ``plane`` (A, B, C of the rock's local ground) on dimension ``rock``."""
     large = state["large_cand"].values
-    small = state["small_cand"].values
+    small = _image_candidates(state, p)
     shape = large.shape
-    overlap_ids = np.unique(small[(large > 0) & (small > 0)])
-    small_kept = np.where(np.isin(small, overlap_ids), 0, small)
+    # range wins: image candidates mostly covered by range-based ones are dropped
+    n_small = int(small.max())
+    if n_small:
+        area = np.bincount(small.ravel(), minlength=n_small + 1)
+        covered = np.bincount(small[large > 0].ravel(), minlength=n_small + 1)
+        drop = covered > p.max_overlap * np.maximum(area, 1)
+        drop[0] = True
+        small = np.where(drop[small] | (large > 0), 0, small)
     n_large = int(large.max())
-    combined = np.where(large > 0, large, np.where(small_kept > 0, small_kept + n_large, 0)).astype(np.int32)
+    combined = np.where(large > 0, large, np.where(small > 0, small + n_large, 0)).astype(np.int32)
     has_xyz = "xyz" in state
     xyz = state["xyz"].values if has_xyz else None
     centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
@@ -69,7 +102,11 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         coef = fit_ground(xyz[big].reshape(-1, 3), p.refits, p.min_points)
         if coef is None:
             continue
-        h = height_above(pts, coef)
+        # the height difference inside the rock, its base included: footprint + 2 px rim
+        rim_sl = tuple(slice(max(s.start - 2, 0), min(s.stop + 2, n)) for s, n in zip(sl, shape))
+        rim = ndi.binary_dilation(combined[rim_sl] == k, iterations=2)
+        rim_pts = xyz[rim_sl][rim]
+        h = height_above(rim_pts[np.isfinite(rim_pts).all(axis=1)], coef)
         relief = float(np.percentile(h, 98) - np.percentile(h, 2))
         if relief < p.min_relief_m:
             continue
@@ -81,7 +118,6 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     lut = np.zeros(int(combined.max()) + 1, np.int32)
     lut[np.asarray(keep_ids, int)] = np.arange(1, len(keep_ids) + 1, dtype=np.int32)
     rocks = lut[combined]
-    # keep the per-rock order equal to the label order
     return state.assign(
         rocks=(("y", "x"), rocks, {"description": "final rock labels"}),
         method=(("rock",), np.asarray(methods, dtype=object)),
@@ -94,8 +130,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.0",
+    version="1.2",
     params=MergeParams,
     run=run,
-    doc="combine candidates (range-based wins), drop > 30 m or < 5 cm relief",
+    doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
 )

@@ -1,12 +1,33 @@
-"""``rover/plane-fit``: targeted ground planes under large objects and shadows (Di et al. sec. 2.3).
+"""``rover/plane-fit``: targeted ground planes under objects (Di et al. sec. 2.3).
 
-For each large object and shadow: its bounding rectangle expanded to twice its width
-and height; least squares Z = A X + B Y + C over the valid XYZ points inside; three
-refits on the points under the plane; pixels more than ``min_height_m`` above it
-(perpendicular distance, eq. 4) are large-rock pixels. Connected components that
-touch the object's own rectangle become large-rock candidates (components that only
-appear at the edge of the expanded rectangle belong to neighbouring terrain). Scenes
-without XYZ pass through unchanged.
+For each large object and shadow (and, with ``fit_small``, each small-rock candidate):
+its bounding rectangle expanded to twice its width and height; least squares
+Z = A X + B Y + C over the valid XYZ points inside; three refits on the points under
+the plane; pixels more than the height threshold above it (perpendicular distance,
+eq. 4) are rock pixels, and their connected components that overlap the object
+become range-based rock candidates.
+
+Beyond the paper, each documented and switchable:
+
+* ``fit_small`` — small candidates get the same targeted fit, so that with XYZ every
+  rock's footprint comes from range data ("range wins", as in the merge of Gor et
+  al.); image segments of one rock (its lit and shaded faces) then yield one rock.
+* ``noise_sigmas`` — the threshold is max(``min_height_m``, k x the robust noise of
+  the ground heights in the rectangle): 2 cm is below stereo noise beyond a few
+  metres, and noise must not become rocks.
+* a component that reaches the border of the expanded rectangle (not the image's) is
+  terrain, not a rock: the rectangle was grown around the object to contain it.
+* every object also gets an elevation test for the merge stage: the mean height of
+  its pixels above the median of the rest of the rectangle (the plane, pushed down by
+  the refits, is biased low), in units of its standard error — the ground noise
+  sigma over sqrt(N / ``corr_px``), stereo errors being correlated over about a
+  correlation window. ``object_z`` holds that z score per pixel of each object and
+  ``object_resolvable`` whether range could have seen a rock of the object's size
+  (a plausible height, half its metric width, above 3 standard errors). An object
+  whose mean rise is under ``min_aspect`` times its width is a terrain swell, not a
+  rock (rocks stand 0.25-0.5 of their width above the ground), and scores z <= 0.
+
+Scenes without XYZ pass through unchanged.
 """
 
 from __future__ import annotations
@@ -18,24 +39,70 @@ import xarray as xr
 from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above
-from rockcat.plugins.rover.regions import relabel_sequential
+from rockcat.plugins.rover.ground import expanded_rect, fit_ground, ground_noise, height_above, touches_rect_border
 
 
 @dataclass(frozen=True)
 class PlaneFitParams:
-    """Targeted plane-fit parameters (Di et al. defaults)."""
+    """Targeted plane-fit parameters (Di et al. defaults; the last three ours)."""
 
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor (x width and height)"})
     refits: int = field(default=3, metadata={"help": "refits using only points under the plane"})
-    min_height_m: float = field(default=0.02, metadata={"help": "large-rock pixel: height above the plane (m)"})
+    min_height_m: float = field(default=0.02, metadata={"help": "rock pixel: height above the plane at least (m)"})
     min_points: int = field(default=30, metadata={"help": "valid XYZ points needed for a fit"})
-    min_component_px: int = field(default=20, metadata={"help": "smallest large-rock component kept (px)"})
+    min_component_px: int = field(default=20, metadata={"help": "smallest rock component kept (px)"})
+    fit_small: bool = field(default=True, metadata={"help": "also fit under small candidates (range wins)"})
+    noise_sigmas: float = field(default=3.0, metadata={"help": "threshold >= this x robust ground noise (0: off)"})
+    max_overlap: float = field(default=0.3, metadata={"help": "a component overlapping kept ones more is a duplicate"})
+    corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
+    min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
+
+
+def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
+    """Yield (object id, rectangle, component mask, heights) per range-based component;
+    fill ``zmap`` / ``resolvable`` with each object's elevation test."""
+    for k, sl in enumerate(ndi.find_objects(objs), start=1):
+        if sl is None:
+            continue
+        big = expanded_rect(sl, shape, p.expand)
+        sub = xyz[big]
+        coef = fit_ground(sub.reshape(-1, 3), p.refits, p.min_points)
+        if coef is None:
+            continue
+        h = height_above(sub, coef).astype(np.float32)
+        sigma = ground_noise(h)
+        own_full = objs[sl] == k
+        own_big = objs[big] == k
+        oh = h[own_big]
+        oh = oh[np.isfinite(oh)]
+        ring = h[~own_big]
+        ring = ring[np.isfinite(ring)]
+        if oh.size >= 3 and ring.size >= 3:
+            se = max(sigma, 1e-3) / np.sqrt(max(oh.size / p.corr_px, 1.0))
+            pts = xyz[sl][own_full]
+            pts = pts[np.isfinite(pts).all(axis=1)]
+            span = np.ptp(pts[:, :2], axis=0).max() if len(pts) else 0.0
+            rise = float(np.mean(oh) - np.median(ring))
+            # a rock is a compact protrusion: its mean rise is a fair part of its width
+            z = rise / se if rise >= p.min_aspect * span else min(rise / se, 0.0)
+            zmap[sl][own_full] = z
+            resolvable[sl][own_full] = 0.5 * span > 3 * se
+        thresh = max(p.min_height_m, p.noise_sigmas * sigma)
+        above = (h > thresh) & ~excluded[big]
+        lab, n = ndi.label(above, structure=np.ones((3, 3)))
+        if n == 0:
+            continue
+        own = objs[big] == k
+        for c in np.unique(lab[own & (lab > 0)]):
+            comp = lab == c
+            if comp.sum() < p.min_component_px or touches_rect_border(comp, big, shape):
+                continue
+            yield k, big, comp, h
 
 
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
-    """Add ``large_cand`` (int32 labels 1..k) and ``height_m`` (float32, height above the
-    local plane in metres where a plane was fitted, NaN elsewhere)."""
+    """Add ``large_cand`` (int32 labels 1..k of range-based candidates) and ``height_m``
+    (float32 height above the local plane in metres where one was fitted, else NaN)."""
     shape = state["segments"].shape
     if "xyz" not in state:
         return state.assign(
@@ -43,43 +110,52 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
             height_m=(("y", "x"), np.full(shape, np.nan, np.float32)),
         )
     xyz = state["xyz"].values
-    objs = state["pf_objects"].values
+    objs = state["pf_objects"].values.copy()
+    if p.fit_small:
+        small = state["small_cand"].values
+        objs = np.where(small > 0, small + objs.max(), objs).astype(np.int32)
     excluded = state["sky"].values
-    rock_px = np.zeros(shape, bool)
     height = np.full(shape, np.nan, np.float32)
-    seeds = np.zeros(shape, bool)
-    for k, sl in enumerate(ndi.find_objects(objs), start=1):
-        if sl is None:
-            continue
-        big = expanded_rect(sl, shape, p.expand)
-        pts = xyz[big].reshape(-1, 3)
-        coef = fit_ground(pts, p.refits, p.min_points)
-        if coef is None:
-            continue
-        h = height_above(xyz[big], coef).astype(np.float32)
+    zmap = np.full(shape, np.nan, np.float32)
+    resolvable = np.zeros(shape, bool)
+    cands = []
+    for _k, big, comp, h in _components(xyz, objs, excluded, shape, p, zmap, resolvable):
         hv = height[big]
         height[big] = np.where(np.isnan(hv) | (h > hv), h, hv)
-        rock_px[big] |= (h > p.min_height_m) & ~excluded[big]
-        seeds[sl] |= objs[sl] == k
-    lab, _ = ndi.label(rock_px, structure=np.ones((3, 3)))
-    sizes = np.bincount(lab.ravel())
-    touching = np.unique(lab[seeds & (lab > 0)])
-    keep = np.zeros(sizes.size, bool)
-    keep[touching] = True
-    keep &= sizes >= p.min_component_px
-    keep[0] = False
-    large = relabel_sequential(np.where(keep[lab], lab, 0).astype(np.int32))
+        rr, cc = np.nonzero(comp)
+        cands.append((rr + big[0].start, cc + big[1].start))
+    # largest first; a component mostly covered by kept ones is the same rock again
+    cands.sort(key=lambda rc: -rc[0].size)
+    large = np.zeros(shape, np.int32)
+    n = 0
+    for rr, cc in cands:
+        taken = large[rr, cc] > 0
+        if taken.mean() > p.max_overlap:
+            continue
+        n += 1
+        free = ~taken
+        large[rr[free], cc[free]] = n
+    order = np.zeros(n + 1, np.int32)
+    if n:
+        # number in raster order of first pixel for stable ids
+        flat = large.ravel()
+        ids, first = np.unique(flat, return_index=True)
+        ids, first = ids[ids > 0], first[ids > 0]
+        order[ids[np.argsort(first)]] = np.arange(1, ids.size + 1, dtype=np.int32)
+    large = order[large]
     return state.assign(
-        large_cand=(("y", "x"), large, {"description": "large-rock candidates (range based)"}),
+        large_cand=(("y", "x"), large, {"description": "range-based rock candidates"}),
         height_m=(("y", "x"), height, {"units": "m", "description": "height above the local ground plane"}),
+        object_z=(("y", "x"), zmap, {"description": "object mean height / its standard error"}),
+        object_resolvable=(("y", "x"), resolvable, {"description": "range could resolve a rock this size"}),
     )
 
 
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.0",
+    version="1.2",
     params=PlaneFitParams,
     run=run,
-    doc="targeted ground plane fit with refits under the plane; >2 cm above = rock",
+    doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
 )

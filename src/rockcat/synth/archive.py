@@ -37,8 +37,8 @@ SPIRIT_SOL0_SCLK = 126_321_600  # approximate SCLK of Spirit's sol 0
 def product_ids(seed: int) -> tuple[str, str, int, int, int, int]:
     """Return (FFL id, XYL id, sclk, sol, site, drive) for scene ``seed``."""
     rng = np.random.default_rng(10_000 + seed)
-    sol = int(1800 + seed * 3 + rng.integers(0, 3))
-    sclk = int(SPIRIT_SOL0_SCLK + sol * SOL_SECONDS + rng.integers(30_000, 60_000))
+    sol = 1800 + seed % 300  # Spirit-like sols; the clock keeps its 9 digits
+    sclk = int(SPIRIT_SOL0_SCLK + sol * SOL_SECONDS + 20_000 + (seed // 300) * 997 % 60_000)
     site, drive = int(rng.integers(10, 99)), int(rng.integers(0, 99))
     seq = int(rng.integers(1000, 2999))
     stem = f"{site:02d}{drive:02d}P{seq:04d}L0M1"

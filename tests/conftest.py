@@ -1,0 +1,37 @@
+"""Shared fixtures: small synthetic archives and paths to the real data."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+REAL_MER = REPO.parent / "shared" / "data" / "mer"
+
+
+@pytest.fixture(scope="session")
+def real_mer() -> Path:
+    """The four real Spirit Navcam FFL products (skips when ../shared/data is absent)."""
+    if not REAL_MER.is_dir() or not list(REAL_MER.glob("*.IMG")):
+        pytest.skip(f"real MER data not found at {REAL_MER} (it ships beside the repository, not in it)")
+    return REAL_MER
+
+
+@pytest.fixture(scope="session")
+def small_archive(tmp_path_factory) -> Path:
+    """A synthetic archive of 3 rover scenes at 256 x 256 (with truth); read-only use."""
+    from rockcat.synth.archive import synth
+
+    out = tmp_path_factory.mktemp("synth")
+    synth(out, rover=3, tof=0, seed=5, size=256)
+    return out
+
+
+@pytest.fixture()
+def archive_copy(small_archive, tmp_path) -> Path:
+    """A private, writable copy of the small archive (tests may damage it)."""
+    dst = tmp_path / "copy"
+    shutil.copytree(small_archive, dst)
+    return dst
