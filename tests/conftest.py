@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -9,6 +10,23 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_MER = REPO.parent / "shared" / "data" / "mer"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def prefect_api(tmp_path_factory):
+    """One real Prefect API server on 127.0.0.1 for the whole session: every flow run
+    in the tests reports to it (no temporary servers)."""
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    from prefect_server import PrefectServer
+
+    home = tmp_path_factory.mktemp("prefect-home")
+    server = PrefectServer(home)
+    os.environ["PREFECT_API_URL"] = server.url
+    os.environ["PREFECT_HOME"] = str(home)
+    with temporary_settings(updates={PREFECT_API_URL: server.url}):
+        yield server
+    server.stop()
 
 
 @pytest.fixture(scope="session")

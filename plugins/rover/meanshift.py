@@ -32,6 +32,7 @@ import numpy as np
 _EPS2 = 0.01  # squared shift (pixels and grey levels) below which a trajectory stops
 _MAX_ITER = 100  # EDISON's LIMIT
 _BASIN = 0.5  # EDISON's TC_DIST_FACTOR: squared normalised range distance for the basin
+STRIP_ROWS = 32  # rows per parallel strip (fixed: results do not depend on the thread count)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -260,12 +261,12 @@ def mean_shift_filter(img8: np.ndarray, spatial_radius: float = 7.0, range_radiu
                       speedup: bool = True, bright_quirk: bool = True) -> np.ndarray:
     """Return the mean-shift filtered image (float32 grey value of each pixel's mode).
 
-    Rows are cut into strips processed in parallel; a strip's basin-of-attraction
-    shortcuts only use modes found inside the strip, so the result does not depend on
-    thread timing.
+    Rows are cut into strips of ``STRIP_ROWS`` processed in parallel; a strip's
+    basin-of-attraction shortcuts only use modes found inside the strip, so the result
+    depends neither on thread timing nor on the number of threads.
     """
     img = np.ascontiguousarray(img8, dtype=np.float32)
-    strips = max(1, nb.get_num_threads()) * 8
+    strips = max(1, -(-img.shape[0] // STRIP_ROWS))
     return _filter(img, float(spatial_radius), float(range_radius), bool(speedup), bool(bright_quirk), strips)
 
 
