@@ -6,4 +6,10 @@ scene model, plugin registry, configuration, CLI), ``workflows/``
 (``rockcat.catalog``).
 """
 
+import os as _os
+
+# Open3D bundles an older TBB than numba's TBB layer accepts; use numba's own
+# work-queue layer (rockcat runs one kernel per process at a time).
+_os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
+
 __version__ = "0.1.0"

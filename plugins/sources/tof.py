@@ -1,0 +1,197 @@
+"""``tof`` source: time-of-flight capture directories of PCD or PLY frames.
+
+A capture directory (``<site>/<timestamp>/``) holds frames (``*.pcd`` — ascii, binary
+or binary_compressed — or ``*.ply``) with ``x y z`` and ``intensity``, organized
+(WIDTH x HEIGHT, NaN for pixels without a return) or not, and optionally a
+``capture.json`` with the sensor ``model``, ``units`` (``m`` or ``mm``), ``site``,
+``captured_at``, ``sensor_to_world`` (4 x 4) and ``world_up``. Each frame is a scene.
+
+PCD headers are parsed and checked here (fields, sizes, counts, data kind, file size)
+before Open3D's tensor reader sees the file, so a broken or hostile file gets a clear
+:class:`~rockcat.errors.InputError` instead of a crash in native code.
+
+Scene state (dimension ``point``, in sensor metres): ``xyz``, ``intensity``,
+``raw_index`` (row-major index into the organized frame); attributes ``width``,
+``height``, ``up`` (the world's up direction in the sensor frame), ``sensor_to_world``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+import xarray as xr
+
+from rockcat.errors import InputError
+from rockcat.plugin import ScanProblem, Source
+from rockcat.scene import Scene, hash_files
+
+MAX_POINTS = 20_000_000
+_HEADER_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
+
+
+def read_pcd_header(path: Path) -> dict:
+    """Parse and check a PCD header; return its fields (and ``data_offset`` in bytes)."""
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    out: dict = {}
+    offset = 0
+    for raw in head.split(b"\n"):
+        offset += len(raw) + 1
+        try:
+            line = raw.decode("ascii").strip()
+        except UnicodeDecodeError:
+            raise InputError(path, "PCD header is not ASCII text") from None
+        if not line or line.startswith("#"):
+            continue
+        key, _, value = line.partition(" ")
+        if key not in _HEADER_KEYS:
+            raise InputError(path, f"PCD header has an unknown line {line[:40]!r}")
+        out[key] = value.split()
+        if key == "DATA":
+            break
+    else:
+        raise InputError(path, "PCD header has no DATA line within 4 KiB")
+    for key in ("FIELDS", "SIZE", "TYPE", "WIDTH", "HEIGHT", "POINTS", "DATA"):
+        if key not in out:
+            raise InputError(path, f"PCD header lacks {key}")
+    fields = out["FIELDS"]
+    if not all(f in fields for f in ("x", "y", "z")):
+        raise InputError(path, f"PCD has no x y z fields (fields: {' '.join(fields)})")
+    if "intensity" not in fields:
+        raise InputError(path, f"PCD has no intensity field (fields: {' '.join(fields)}); the method filters on intensity")
+    try:
+        width, height, points = int(out["WIDTH"][0]), int(out["HEIGHT"][0]), int(out["POINTS"][0])
+        sizes = [int(s) for s in out["SIZE"]]
+    except ValueError:
+        raise InputError(path, "PCD header WIDTH/HEIGHT/POINTS/SIZE are not integers") from None
+    if len(sizes) != len(fields) or len(out["TYPE"]) != len(fields):
+        raise InputError(path, "PCD header SIZE/TYPE do not match FIELDS")
+    if points <= 0:
+        raise InputError(path, "PCD has no points")
+    if points > MAX_POINTS or width * height != points or min(width, height) <= 0:
+        raise InputError(path, f"PCD header claims WIDTH {width} x HEIGHT {height} but POINTS {points}")
+    kind = out["DATA"][0]
+    if kind not in ("ascii", "binary", "binary_compressed"):
+        raise InputError(path, f"PCD DATA {kind!r} is not ascii, binary or binary_compressed")
+    counts = [int(c) for c in out.get("COUNT", ["1"] * len(fields))]
+    if kind == "binary":
+        need = offset + points * sum(s * c for s, c in zip(sizes, counts))
+        if path.stat().st_size < need:
+            raise InputError(path, f"PCD is truncated: {path.stat().st_size} bytes, header needs {need}")
+    out.update(width=width, height=height, points=points, data_offset=offset, kind=kind)
+    return out
+
+
+def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Return xyz (n, 3), intensity (n,), width, height of a frame."""
+    import open3d as o3d
+
+    if path.suffix.lower() == ".pcd":
+        hdr = read_pcd_header(path)
+        width, height, n = hdr["width"], hdr["height"], hdr["points"]
+    else:
+        width = height = n = None
+    try:
+        pc = o3d.t.io.read_point_cloud(str(path), remove_nan_points=False, remove_infinite_points=False)
+    except Exception as e:  # Open3D raises RuntimeError for unreadable files
+        raise InputError(path, f"unreadable point cloud ({e})") from None
+    if "positions" not in pc.point or pc.point.positions.shape[0] == 0:
+        raise InputError(path, "point cloud has no points")
+    if "intensity" not in pc.point:
+        raise InputError(path, "point cloud has no intensity attribute")
+    xyz = pc.point.positions.numpy().astype(np.float32).reshape(-1, 3)
+    inten = pc.point.intensity.numpy().astype(np.float32).reshape(-1)
+    if n is not None and xyz.shape[0] != n:
+        raise InputError(path, f"PCD data holds {xyz.shape[0]} points, header says {n}")
+    if width is None:
+        width, height = xyz.shape[0], 1
+    return xyz, inten, width, height
+
+
+def _capture_info(folder: Path) -> dict:
+    f = folder / "capture.json"
+    if not f.is_file():
+        return {}
+    try:
+        info = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f, f"capture.json is not valid JSON ({e})") from None
+    if not isinstance(info, dict):
+        raise InputError(f, "capture.json is not a JSON object")
+    return info
+
+
+def _when(info: dict, folder: Path) -> str | None:
+    if info.get("captured_at"):
+        return str(info["captured_at"])
+    m = re.match(r"(\d{8}T\d{6})Z?$", folder.name)
+    if m:
+        return datetime.strptime(m.group(1), "%Y%m%dT%H%M%S").replace(tzinfo=timezone.utc).isoformat()
+    return None
+
+
+def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
+    """Yield one scene per PCD/PLY frame under ``root`` (headers only)."""
+    for f in files:
+        if f.suffix.lower() not in (".pcd", ".ply"):
+            continue
+        try:
+            if f.suffix.lower() == ".pcd":
+                read_pcd_header(f)
+            info = _capture_info(f.parent)
+            rel = f.relative_to(root)
+            site = str(info.get("site") or (f.parent.parent.name if f.parent.parent != root.parent else "tof"))
+            inputs = [f] + ([f.parent / "capture.json"] if (f.parent / "capture.json").is_file() else [])
+            pid = str(rel.with_suffix(""))
+            if pid.startswith("tof/"):
+                pid = pid[4:]
+            yield Scene(
+                scene_id=f"tof:{pid}", kind="tof", source="tof", root=str(root),
+                paths=tuple(str(p.relative_to(root)) for p in inputs), input_hash=hash_files(inputs),
+                meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
+                      "acquired_at": _when(info, f.parent), "units": info.get("units", "m"),
+                      "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up")},
+            )
+        except InputError as e:
+            yield ScanProblem(e.path, e.problem, "tof", "tof")
+        except OSError as e:
+            yield ScanProblem(str(f), f"cannot read: {e.strerror or e}", "tof", "tof")
+
+
+def load(scene: Scene) -> xr.Dataset:
+    """Load a frame: valid points only, each with its index in the organized frame."""
+    path = scene.path(0)
+    xyz, inten, width, height = _read_points(path)
+    scale = 0.001 if scene.meta.get("units") == "mm" else 1.0
+    xyz = xyz * scale
+    valid = np.isfinite(xyz).all(axis=1) & np.isfinite(inten) & (np.abs(xyz) < 1e3).all(axis=1)
+    if not valid.any():
+        raise InputError(path, "no valid points (all NaN or infinite)")
+    up = np.array([0.0, -1.0, 0.0])  # level sensor: y points down
+    s2w = scene.meta.get("sensor_to_world")
+    if s2w is not None:
+        m = np.asarray(s2w, float)
+        if m.shape != (4, 4) or not np.isfinite(m).all():
+            raise InputError(scene.path(1) if len(scene.paths) > 1 else path, "sensor_to_world is not a finite 4x4 matrix")
+        world_up = np.asarray(scene.meta.get("world_up") or [0, 0, 1], float)
+        up = m[:3, :3].T @ world_up
+        up /= np.linalg.norm(up)
+    idx = np.flatnonzero(valid).astype(np.int32)
+    return xr.Dataset(
+        {
+            "xyz": (("point", "xyz"), xyz[valid], {"units": "m", "frame": "SENSOR_FRAME"}),
+            "intensity": (("point",), inten[valid]),
+            "raw_index": (("point",), idx),
+        },
+        attrs={"scene_id": scene.scene_id, "width": int(width), "height": int(height),
+               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME"},
+    )
+
+
+SOURCE = Source(name="tof", version="1.0", scan=scan, load=load,
+                doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")

@@ -1,0 +1,65 @@
+"""Neighbourhood kernels over point clouds: pairs within a radius, the oversize score,
+voxel grids, Euclidean components. Vectorised over all pairs at once."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+def pairs_within(points: np.ndarray, radius: float, tree: cKDTree | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Return (i, j) index arrays of all ordered pairs with |p_i - p_j| <= radius, i == j
+    included (every point is its own neighbour)."""
+    tree = tree or cKDTree(points)
+    m = tree.sparse_distance_matrix(tree, radius, output_type="coo_matrix")
+    n = len(points)
+    i = np.concatenate([m.row, np.arange(n)])
+    j = np.concatenate([m.col, np.arange(n)])
+    return i.astype(np.int64), j.astype(np.int64)
+
+
+def oversize_score(points: np.ndarray, normals: np.ndarray, radius: float,
+                   tree: cKDTree | None = None) -> np.ndarray:
+    """Return the oversize score of every point for feature size ``radius`` (m).
+
+    McKinnon & Marshall, Algorithm 1: the centroid c_i of the neighbours of p_i within
+    ``radius``; the score is the sum over those neighbours of the cosine between the
+    neighbour's normal n_j and its offset p_j - c_i. Convex bumps of about the feature
+    size score high at their top, planes about zero, bowls negative.
+    """
+    i, j = pairs_within(points, radius, tree)
+    n = len(points)
+    cnt = np.bincount(i, minlength=n).astype(np.float64)
+    cen = np.stack([np.bincount(i, weights=points[j, k], minlength=n) for k in range(3)], 1) / cnt[:, None]
+    off = points[j] - cen[i]
+    norm = np.linalg.norm(off, axis=1)
+    cos = np.einsum("ij,ij->i", normals[j], off) / np.where(norm > 1e-9, norm, np.inf)
+    return np.bincount(i, weights=cos, minlength=n)
+
+
+def voxel_grid(points: np.ndarray, size: float, *extra: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Average points (and ``extra`` per-point arrays) per cubic voxel of ``size`` m.
+
+    Returns (centroids, voxel index of each input point, averaged extras)."""
+    keys = np.floor(points / size).astype(np.int64)
+    _, inverse = np.unique(keys, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    n = int(inverse.max()) + 1
+    cnt = np.bincount(inverse, minlength=n).astype(np.float64)
+    def mean(a):
+        a2 = a.reshape(len(a), -1)
+        out = np.stack([np.bincount(inverse, weights=a2[:, k], minlength=n) for k in range(a2.shape[1])], 1) / cnt[:, None]
+        return out.reshape((n,) + a.shape[1:])
+    return mean(points), inverse, [mean(e) for e in extra]
+
+
+def components(points: np.ndarray, radius: float, subset: np.ndarray) -> np.ndarray:
+    """Return Euclidean component labels (0..k-1) of ``points[subset]`` linked within ``radius``."""
+    pts = points[subset]
+    if len(pts) == 0:
+        return np.zeros(0, np.int64)
+    i, j = pairs_within(pts, radius)
+    g = sparse.coo_matrix((np.ones(len(i), bool), (i, j)), shape=(len(pts), len(pts)))
+    return connected_components(g, directed=False)[1]

@@ -1,0 +1,78 @@
+"""``tof/preprocess``: intensity filter, voxel grids and normals (McKinnon & Marshall sec. 3).
+
+Points with intensity under ``min_intensity`` are dropped (stray and mixed returns
+are weak); a ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
+neighbours within ``normal_radius_m`` (Open3D PCA), points with fewer than
+``min_neighbours`` lose their normal and are dropped, and normals are turned toward
+the viewpoint (the sensor origin); a ``coarse_voxel_m`` grid then averages positions
+and normals. The k-d tree of the coarse points is rebuilt where needed (it is cheap
+and not serialisable state).
+
+Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``cintensity``; and
+``coarse_of_point`` (index of each loaded point's coarse voxel, -1 when dropped).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy.spatial import cKDTree
+
+from rockcat.errors import InputError
+from rockcat.plugin import Stage
+from rockcat.plugins.tof.neighbours import voxel_grid
+
+
+@dataclass(frozen=True)
+class PreprocessParams:
+    """Pre-processing parameters (McKinnon & Marshall defaults)."""
+
+    min_intensity: float = field(default=500.0, metadata={"help": "drop returns weaker than this (sensor units)"})
+    fine_voxel_m: float = field(default=0.01, metadata={"help": "first voxel grid (m)"})
+    normal_radius_m: float = field(default=0.1, metadata={"help": "neighbourhood for normals (m)"})
+    min_neighbours: int = field(default=5, metadata={"help": "neighbours a point needs for a normal"})
+    coarse_voxel_m: float = field(default=0.03, metadata={"help": "second voxel grid (m)"})
+
+
+def normals_toward(points: np.ndarray, radius: float, viewpoint: np.ndarray) -> np.ndarray:
+    """Return unit normals (Open3D PCA over neighbours within ``radius``), oriented toward
+    ``viewpoint``."""
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
+    pc.estimate_normals(o3d.geometry.KDTreeSearchParamRadius(radius))
+    pc.orient_normals_towards_camera_location(viewpoint.astype(np.float64))
+    return np.asarray(pc.normals)
+
+
+def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
+    xyz = state["xyz"].values.astype(np.float64)
+    keep = state["intensity"].values >= p.min_intensity
+    if keep.sum() < p.min_neighbours:
+        raise InputError(state.attrs.get("scene_id", "?"), f"fewer than {p.min_neighbours} points above intensity {p.min_intensity}")
+    idx = np.flatnonzero(keep)
+    fine, fine_of, (fint,) = voxel_grid(xyz[idx], p.fine_voxel_m, state["intensity"].values[idx].astype(np.float64))
+    counts = cKDTree(fine).query_ball_point(fine, p.normal_radius_m, return_length=True)
+    ok = counts >= p.min_neighbours
+    normals = normals_toward(fine, p.normal_radius_m, np.zeros(3))
+    fine_keep = np.flatnonzero(ok)
+    remap = -np.ones(len(fine), np.int64)
+    remap[fine_keep] = np.arange(fine_keep.size)
+    coarse, coarse_of_fine, (cn, ci) = voxel_grid(fine[fine_keep], p.coarse_voxel_m, normals[fine_keep], fint[fine_keep])
+    cn /= np.maximum(np.linalg.norm(cn, axis=1, keepdims=True), 1e-12)
+    coarse_of_point = -np.ones(len(xyz), np.int64)
+    fi = remap[fine_of]
+    good = fi >= 0
+    coarse_of_point[idx[good]] = coarse_of_fine[fi[good]]
+    return state.assign(
+        cxyz=(("coarse", "xyz"), coarse.astype(np.float32), {"units": "m"}),
+        cnormal=(("coarse", "xyz"), cn.astype(np.float32)),
+        cintensity=(("coarse",), ci.astype(np.float32)),
+        coarse_of_point=(("point",), coarse_of_point.astype(np.int32)),
+    ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m)
+
+
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.0", params=PreprocessParams, run=run,
+              doc="intensity filter, 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor), 3 cm voxels")

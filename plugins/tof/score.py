@@ -1,0 +1,42 @@
+"""``tof/score``: the oversize score per feature size (McKinnon & Marshall Algorithm 1).
+
+For each feature size r (largest first) every coarse point gets the sum, over its
+neighbours within r, of the cosine between the neighbour's normal and its offset
+from the neighbourhood centroid (see ``neighbours.oversize_score``). The pile's
+score standard deviation per size is kept for the false-candidate test. A feature
+size is about the radius of the boulders to find: r = 0.5 m for ~1 m boulders.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy.spatial import cKDTree
+
+from rockcat.plugin import Stage
+from rockcat.plugins.tof.neighbours import oversize_score
+
+
+@dataclass(frozen=True)
+class ScoreParams:
+    """Feature sizes to search, largest first (m)."""
+
+    feature_sizes: tuple[float, ...] = field(default=(0.5, 0.3), metadata={"help": "feature sizes r (m), largest first"})
+
+
+def run(state: xr.Dataset, p: ScoreParams) -> xr.Dataset:
+    pts = state["cxyz"].values.astype(np.float64)
+    nrm = state["cnormal"].values.astype(np.float64)
+    tree = cKDTree(pts)
+    sizes = sorted({float(s) for s in p.feature_sizes}, reverse=True)
+    scores = np.stack([oversize_score(pts, nrm, r, tree) for r in sizes])
+    return state.assign(
+        score=(("size", "coarse"), scores.astype(np.float32)),
+        pile_score_std=(("size",), scores.std(axis=1)),
+    ).assign_coords(size=np.asarray(sizes))
+
+
+STAGE = Stage(name="mm-score", slot="tof/score", version="1.0", params=ScoreParams, run=run,
+              doc="oversize curvature score per feature size, and the pile's score standard deviation")

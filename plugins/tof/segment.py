@@ -1,0 +1,165 @@
+"""``tof/segment``: boulder candidates per feature size (McKinnon & Marshall sec. 4).
+
+For each feature size (largest first), until ``max_objects`` candidates pass the
+false-candidate test (mean score > ``count_sigma`` x the pile's score deviation; the
+``tof/classify`` stage makes the final decision) or the seeds run out:
+
+1. seed = the highest unflagged coarse point (along the world's up direction); a
+   seed whose own score is not positive cannot top a boulder and is only flagged;
+2. watershed over the score from the seed: a step to a neighbour within
+   ``jump_voxels`` x the coarse voxel is allowed when the score rises by at most
+   ``max_rise`` (10 %) of the current score's magnitude; visited points are flagged
+   at this size;
+3. boundary removal: points with a negative score at the small ``boundary_size_m``
+   (concave creases between a boulder and the pile) leave the region;
+4. the central Euclidean cluster (the one holding the seed, or the largest) with at
+   least ``min_points``;
+5. iterative individual scoring (Algorithm 2): each point's cosine between its
+   normal and its offset from the object's centroid; the lowest-scoring
+   ``removal_fraction`` of the negative points is removed and the centroid
+   recomputed, until all are positive;
+6. bridge removal (Algorithm 3): points with fewer than 1/``bridge_k`` of the mean
+   number of object neighbours are removed (thin strips joining blobs), then the
+   final central cluster.
+
+Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
+"""
+
+from __future__ import annotations
+
+import json
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy import sparse
+from scipy.spatial import cKDTree
+
+from rockcat.plugin import Stage
+from rockcat.plugins.tof.neighbours import components, oversize_score, pairs_within
+
+
+@dataclass(frozen=True)
+class SegmentParams:
+    """Segmentation parameters (McKinnon & Marshall defaults)."""
+
+    max_objects: int = field(default=10, metadata={"help": "candidates per feature size"})
+    jump_voxels: float = field(default=2.5, metadata={"help": "watershed / cluster link distance (x coarse voxel)"})
+    max_rise: float = field(default=0.10, metadata={"help": "watershed: largest allowed rise (fraction of |score|)"})
+    boundary_size_m: float = field(default=0.1, metadata={"help": "small scale for boundary removal (m)"})
+    min_points: int = field(default=30, metadata={"help": "smallest candidate (coarse points)"})
+    removal_fraction: float = field(default=0.1, metadata={"help": "Algorithm 2: share of negative points removed per pass"})
+    bridge_k: float = field(default=1.5, metadata={"help": "Algorithm 3: bridge when neighbours < mean / k"})
+    count_sigma: float = field(default=1.0, metadata={"help": "a candidate counts toward N above this x pile std"})
+    max_seeds: int = field(default=2000, metadata={"help": "seeds tried per feature size at most"})
+
+
+def watershed(seed: int, score: np.ndarray, indptr: np.ndarray, indices: np.ndarray, blocked: np.ndarray,
+              max_rise: float) -> np.ndarray:
+    """Return the points reached from ``seed`` by steps whose score rises by at most
+    ``max_rise`` x |score| of the point stepped from."""
+    seen = np.zeros(len(score), bool)
+    seen[seed] = True
+    q = deque([seed])
+    out = [seed]
+    while q:
+        a = q.popleft()
+        lim = score[a] + max_rise * abs(score[a])
+        for b in indices[indptr[a]:indptr[a + 1]]:
+            if not seen[b] and not blocked[b] and score[b] <= lim:
+                seen[b] = True
+                q.append(b)
+                out.append(b)
+    return np.asarray(out, np.int64)
+
+
+def central_cluster(pts: np.ndarray, subset: np.ndarray, link: float, seed: int | None) -> np.ndarray:
+    """Return the Euclidean cluster of ``subset`` holding ``seed`` (else the largest)."""
+    if subset.size == 0:
+        return subset
+    lab = components(pts, link, subset)
+    if seed is not None and seed in subset:
+        keep = lab == lab[np.flatnonzero(subset == seed)[0]]
+    else:
+        keep = lab == np.bincount(lab).argmax()
+    return subset[keep]
+
+
+def individual_scoring(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, fraction: float, min_points: int) -> np.ndarray:
+    """Algorithm 2: drop the lowest-scoring negative points until all score positive."""
+    obj = obj.copy()
+    while len(obj) >= min_points:
+        c = pts[obj].mean(axis=0)
+        off = pts[obj] - c
+        s = np.einsum("ij,ij->i", nrm[obj], off) / np.maximum(np.linalg.norm(off, axis=1), 1e-9)
+        neg = np.flatnonzero(s < 0)
+        if neg.size == 0:
+            break
+        k = max(1, int(np.ceil(fraction * neg.size)))
+        worst = neg[np.argsort(s[neg])[:k]]
+        obj = np.delete(obj, worst)
+    return obj
+
+
+def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float) -> np.ndarray:
+    """Algorithm 3: drop points with fewer than mean/k object neighbours within ``link``."""
+    if len(obj) < 3:
+        return obj
+    counts = cKDTree(pts[obj]).query_ball_point(pts[obj], link, return_length=True)
+    return obj[counts >= counts.mean() / k]
+
+
+def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
+    pts = state["cxyz"].values.astype(np.float64)
+    nrm = state["cnormal"].values.astype(np.float64)
+    up = np.asarray(json.loads(state.attrs["up"]))
+    link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
+    n = len(pts)
+    tree = cKDTree(pts)
+    i, j = pairs_within(pts, link, tree)
+    graph = sparse.csr_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n))
+    small_scale = oversize_score(pts, nrm, p.boundary_size_m, tree)
+    height = pts @ up
+    sizes, members, seeds = [], [], []
+    for si, r in enumerate(state["size"].values):
+        score = state["score"].values[si].astype(np.float64)
+        sigma = float(state["pile_score_std"].values[si])
+        flagged = np.zeros(n, bool)
+        order = np.argsort(-height, kind="stable")
+        found = tries = 0
+        for seed in order:
+            if found >= p.max_objects or tries >= p.max_seeds:
+                break
+            if flagged[seed]:
+                continue
+            if score[seed] <= 0:
+                flagged[seed] = True
+                continue
+            tries += 1
+            seed = int(seed)
+            region = watershed(seed, score, graph.indptr, graph.indices, flagged, p.max_rise)
+            flagged[region] = True
+            obj = region[small_scale[region] >= 0]
+            obj = central_cluster(pts, obj, link, seed)
+            if len(obj) < p.min_points:
+                continue
+            obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
+            obj = remove_bridges(pts, obj, link, p.bridge_k)
+            obj = central_cluster(pts, obj, link, None)
+            if len(obj) >= p.min_points:
+                sizes.append(float(r))
+                members.append(np.sort(obj).astype(np.int32))
+                seeds.append(seed)
+                found += int(score[obj].mean() > p.count_sigma * sigma)
+    cand = np.empty(len(members), dtype=object)
+    cand[:] = members
+    return state.assign(
+        cand_size=(("cand",), np.asarray(sizes, float), {"units": "m"}),
+        cand_points=(("cand",), cand),
+        cand_seed=(("cand",), np.asarray(seeds, np.int64)),
+    )
+
+
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.0", params=SegmentParams, run=run,
+              doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")

@@ -1,0 +1,119 @@
+"""``tof/shape``: flat-face extension and boulder measurements (McKinnon & Marshall sec. 4.4).
+
+Flat-face extension: a boulder grows into neighbouring unassigned coarse points
+(within ``jump_voxels`` x the coarse voxel) whose normal agrees with the mean normal
+of the boulder points next to them by more than ``normal_agreement`` (a flat face
+cut off by the curvature score), repeated until nothing changes.
+
+Per boulder, from its loaded points (sensor frame, metres): ``point_indices``
+(row-major into the raw organized frame), the 3D centroid, ``range_m`` from the
+sensor, the three principal dimensions of its oriented bounding box (PCA axes,
+1st-99th percentile extents; ``length_m`` >= ``width_m`` >= ``height_m``,
+``diameter_m`` = the middle one), ``volume_m3`` = convex-hull volume of the visible
+points — a lower bound, since only the visible surface is seen — the mean score, the
+point count (``area_px``), the feature size it was found at, and its footprint in the
+organized image (bounding box, centroid, boundary polygon).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy import sparse
+from scipy.spatial import ConvexHull, QhullError
+
+from rockcat.plugin import Stage
+from rockcat.plugins.rover.shape import _boundary
+from rockcat.plugins.tof.neighbours import pairs_within
+
+
+@dataclass(frozen=True)
+class ShapeParams:
+    """Flat-face extension and measurement options."""
+
+    normal_agreement: float = field(default=0.99, metadata={"help": "face growth: normal dot mean normal above"})
+    jump_voxels: float = field(default=2.5, metadata={"help": "face growth link distance (x coarse voxel)"})
+    max_passes: int = field(default=50, metadata={"help": "face growth passes at most"})
+
+
+def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int) -> np.ndarray:
+    """Return labels after flat-face extension (see the module docstring)."""
+    n = len(pts)
+    i, j = pairs_within(pts, link)
+    adj = sparse.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    label = label.copy()
+    for _ in range(passes):
+        grown = 0
+        for b in range(1, int(label.max()) + 1):
+            m = (label == b).astype(float)
+            cnt = adj @ m
+            sums = adj @ (nrm * m[:, None])
+            cand = (label == 0) & (cnt > 0)
+            if not cand.any():
+                continue
+            mean = sums[cand] / np.maximum(np.linalg.norm(sums[cand], axis=1, keepdims=True), 1e-12)
+            ok = np.einsum("ij,ij->i", nrm[cand], mean) > agree
+            idx = np.flatnonzero(cand)[ok]
+            label[idx] = b
+            grown += idx.size
+        if grown == 0:
+            break
+    return label
+
+
+def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
+    pts = state["cxyz"].values.astype(np.float64)
+    nrm = state["cnormal"].values.astype(np.float64)
+    link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
+    label = extend_faces(pts, nrm, state["boulder"].values, link, p.normal_agreement, p.max_passes)
+    cop = state["coarse_of_point"].values
+    point_label = np.where(cop >= 0, label[np.maximum(cop, 0)], 0).astype(np.int32)
+    xyz = state["xyz"].values.astype(np.float64)
+    raw = state["raw_index"].values
+    width, height = int(state.attrs["width"]), int(state.attrs["height"])
+    k = int(label.max())
+    cols: dict[str, list] = {c: [] for c in (
+        "point_indices", "x_m", "y_m", "z_m", "range_m", "length_m", "width_m", "height_m", "diameter_m",
+        "volume_m3", "area_px", "bbox_row_min", "bbox_col_min", "bbox_row_max", "bbox_col_max", "centroid_row",
+        "centroid_col", "boundary_rows", "boundary_cols", "feature_size_m", "score", "method")}
+    for b in range(1, k + 1):
+        sel = point_label == b
+        P = xyz[sel]
+        idx = np.sort(raw[sel]).astype(np.int32)
+        c = P.mean(axis=0)
+        _, _, vt = np.linalg.svd(P - c, full_matrices=False)
+        proj = (P - c) @ vt.T
+        dims = sorted((np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)).tolist(), reverse=True)
+        try:
+            vol = float(ConvexHull(P).volume) if len(P) >= 4 else float("nan")
+        except QhullError:
+            vol = float("nan")
+        rows, cols_ = idx // width, idx % width
+        mask = np.zeros((height, width), bool)
+        mask[rows, cols_] = True
+        r0, r1, c0, c1 = rows.min(), rows.max(), cols_.min(), cols_.max()
+        br, bc = _boundary(mask[r0:r1 + 1, c0:c1 + 1], 256)
+        for name, v in (("point_indices", idx), ("x_m", c[0]), ("y_m", c[1]), ("z_m", c[2]),
+                        ("range_m", float(np.linalg.norm(c))), ("length_m", dims[0]), ("width_m", dims[1]),
+                        ("height_m", dims[2]), ("diameter_m", dims[1]), ("volume_m3", vol), ("area_px", int(sel.sum())),
+                        ("bbox_row_min", int(r0)), ("bbox_col_min", int(c0)), ("bbox_row_max", int(r1)),
+                        ("bbox_col_max", int(c1)), ("centroid_row", float(rows.mean())), ("centroid_col", float(cols_.mean())),
+                        ("boundary_rows", br + r0), ("boundary_cols", bc + c0),
+                        ("feature_size_m", float(state["boulder_size"].values[b - 1])),
+                        ("score", float(state["boulder_score"].values[b - 1])), ("method", "oversize")):
+            cols[name].append(v)
+    out = {}
+    for name, vals in cols.items():
+        if name in ("point_indices", "boundary_rows", "boundary_cols", "method"):
+            arr = np.empty(k, dtype=object)
+            arr[:] = vals if k else []
+        else:
+            arr = np.asarray(vals, float if name not in ("area_px",) else np.int64)
+        out[name] = (("rock",), arr)
+    return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
+
+
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.0", params=ShapeParams, run=run,
+              doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")

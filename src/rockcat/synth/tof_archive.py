@@ -1,0 +1,66 @@
+"""Writing TOF captures: organized PCD frames, ``capture.json`` and truth."""
+
+from __future__ import annotations
+
+import json
+import time
+from datetime import datetime, timedelta, timezone
+from pathlib import Path
+
+import numpy as np
+
+from rockcat.synth.tof import HEIGHT, WIDTH, render_frame
+
+SITES = ("north-pit", "bench-3", "stope-12")
+
+
+def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "binary") -> None:
+    """Write an organized PCD (``x y z intensity`` float32, WIDTH x HEIGHT) in ``ascii``
+    or ``binary``; NaN marks pixels without a return, as organized PCDs do."""
+    h, w = xyz.shape[:2]
+    data = np.concatenate([xyz.reshape(-1, 3), intensity.reshape(-1, 1)], axis=1).astype("<f4")
+    header = (
+        "# .PCD v0.7 - Point Cloud Data file format\n"
+        "VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+        f"WIDTH {w}\nHEIGHT {h}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {w * h}\nDATA {fmt}\n"
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as f:
+        f.write(header.encode("ascii"))
+        if fmt == "ascii":
+            for row in data:
+                f.write((" ".join("nan" if not np.isfinite(v) else f"{v:.5f}" for v in row) + "\n").encode())
+        else:
+            f.write(data.tobytes())
+
+
+def write_tof(out: Path, seed: int, quicklook: bool = False) -> dict:
+    """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(50_000 + seed)
+    frame = render_frame(seed)
+    site = SITES[seed % len(SITES)]
+    when = datetime(2026, 3, 1, tzinfo=timezone.utc) + timedelta(hours=int(seed) * 7, minutes=int(rng.integers(0, 60)))
+    stamp = when.strftime("%Y%m%dT%H%M%SZ")
+    cap = out / "archive" / "tof" / site / stamp
+    name = "frame_0000.pcd"
+    write_pcd(cap / name, frame.xyz, frame.intensity, fmt="ascii" if seed % 4 == 3 else "binary")
+    (cap / "capture.json").write_text(json.dumps({
+        "model": "SR4030", "units": "m", "site": site, "captured_at": when.isoformat(),
+        "width": WIDTH, "height": HEIGHT, "fov_deg": [43.6, 34.6],
+        "sensor_to_world": frame.sensor_to_world.tolist(), "world_up": [0.0, 0.0, -1.0],
+        "frames": [name],
+    }, indent=1))
+    truth_dir = out / "truth" / "tof"
+    truth_dir.mkdir(parents=True, exist_ok=True)
+    scene_id = f"tof:{site}/{stamp}/frame_0000"
+    (truth_dir / f"{site}_{stamp}_frame_0000.json").write_text(json.dumps({
+        "truth_version": 1, "kind": "tof", "scene_id": scene_id, "product_id": f"{site}/{stamp}/frame_0000",
+        "seed": seed, "width": WIDTH, "height": HEIGHT, "boulders": frame.boulders, **frame.info,
+    }))
+    if quicklook:
+        from rockcat.catalog.show_tof import render_cloud
+
+        render_cloud(frame.xyz.reshape(-1, 3), frame.instance.ravel(), out / "quicklook" / f"tof_{site}_{stamp}.png",
+                     title=f"{scene_id} (truth)")
+    return {"product_id": scene_id, "total_s": time.perf_counter() - t0, "rocks": len(frame.boulders)}
