@@ -50,7 +50,7 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
     extra_vars = {k: v for k, v in per_rock.items() if k not in names}
     now = datetime.now(timezone.utc)
     meta = scene.meta
-    image_only = "xyz" not in state
+    image_only = ("xyz" not in state) if scene.kind != "tof" else False
     cols: dict[str, list] = {}
     for fld in ROCKS_FILE_SCHEMA:
         name = fld.name
@@ -103,7 +103,7 @@ def imaged_area(state: xr.Dataset, config: PipelineConfig, cell_m: float = 0.1) 
     Points are binned on a horizontal grid of ``cell_m`` cells; the area is the number
     of occupied cells times the cell area. ``None`` for image-only scenes.
     """
-    if "xyz" in state:
+    if "xyz" in state and state["xyz"].dims[0] == "y":
         max_range = 30.0
         for rs in config.pipelines.get("rover", ()):
             if hasattr(rs.params, "max_range_m"):

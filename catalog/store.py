@@ -218,9 +218,21 @@ class CatalogWriter:
                     old.unlink(missing_ok=True)
             self._rock_parts[key] = [new_rock_part]
 
+    def write_artifact(self, scene_id: str, name: str, data: bytes) -> Path:
+        """Atomically write a per-scene file (e.g. ``cloud.ply``) under ``clouds/``;
+        returns its path. Only live scenes' artifacts are kept: it is replaced on
+        reprocessing."""
+        suffix = Path(name).suffix
+        dest = self.catalog.path / "clouds" / f"{scene_key(scene_id)}{suffix}"
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        tmp = dest.parent / f".{dest.name}.{uuid.uuid4().hex[:8]}.tmp"
+        tmp.write_bytes(data)
+        os.replace(tmp, dest)
+        return dest
+
     def collect_garbage(self) -> None:
         """Remove temporary files left by a crashed writer (only a lock holder may)."""
-        for base in (self.catalog.rocks_dir, self.catalog.scenes_dir):
+        for base in (self.catalog.rocks_dir, self.catalog.scenes_dir, self.catalog.path / "clouds"):
             if base.exists():
                 for p in base.rglob(".*.tmp"):
                     p.unlink(missing_ok=True)

@@ -116,6 +116,9 @@ def commit(writer: CatalogWriter, outcome: SceneOutcome, config: PipelineConfig,
     live = writer.run_id if outcome.status == "ok" else previous_run
     partition = {"source_kind": s.kind, "mission": str(s.meta.get("mission") or "unknown")}
     writer.commit(scene_row(outcome, config, live), outcome.rocks, partition)
+    if outcome.status == "ok":
+        for name, data in outcome.artifacts.items():
+            writer.write_artifact(s.scene_id, name, data)
 
 
 def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, client=None,

@@ -19,8 +19,9 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    ``removal_fraction`` of the negative points is removed and the centroid
    recomputed, until all are positive;
 6. bridge removal (Algorithm 3): points with fewer than 1/``bridge_k`` of the mean
-   number of object neighbours are removed (thin strips joining blobs), then the
-   final central cluster.
+   number of object neighbours are cut (thin strips joining blobs), the largest
+   remaining cluster is kept and cut points touching it restored — an opening, so
+   blobs keep their edges.
 
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
 """
@@ -103,11 +104,23 @@ def individual_scoring(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, fracti
 
 
 def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float) -> np.ndarray:
-    """Algorithm 3: drop points with fewer than mean/k object neighbours within ``link``."""
+    """Algorithm 3 as a morphological opening: points with fewer than mean/k object
+    neighbours within ``link`` are cut, the largest remaining cluster kept, and cut
+    points next to it restored (one dilation), so a thin strip joining two blobs
+    separates them while the blobs keep their edges."""
     if len(obj) < 3:
         return obj
-    counts = cKDTree(pts[obj]).query_ball_point(pts[obj], link, return_length=True)
-    return obj[counts >= counts.mean() / k]
+    tree = cKDTree(pts[obj])
+    counts = tree.query_ball_point(pts[obj], link, return_length=True)
+    strong = counts >= counts.mean() / k
+    core = central_cluster(pts, obj[strong], link, None)
+    if core.size == 0:
+        return core
+    cut = obj[~strong]
+    if cut.size:
+        d, _ = cKDTree(pts[core]).query(pts[cut], distance_upper_bound=link)
+        core = np.concatenate([core, cut[np.isfinite(d)]])
+    return np.sort(core)
 
 
 def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
@@ -146,7 +159,6 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
                 continue
             obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
             obj = remove_bridges(pts, obj, link, p.bridge_k)
-            obj = central_cluster(pts, obj, link, None)
             if len(obj) >= p.min_points:
                 sizes.append(float(r))
                 members.append(np.sort(obj).astype(np.int32))

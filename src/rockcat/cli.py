@@ -146,7 +146,8 @@ def cmd_demo(args) -> int:
     from rockcat.catalog.show import show_scene
 
     pics = out / "pictures"
-    first = query(catalog, "SELECT scene_id FROM scenes WHERE status = 'ok' ORDER BY scene_id LIMIT 1").column(0).to_pylist()
+    first = query(catalog, "SELECT min(scene_id) FROM scenes WHERE status = 'ok' GROUP BY source_kind "
+                           "ORDER BY 1").column(0).to_pylist()
     for sid in first:
         path = show_scene(catalog, sid, pics / f"{sid.replace(':', '_')}.png")
         con.print(f"picture: {path}")
@@ -235,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("demo", help="generate a demo archive, catalogue it, summarise")
     s.add_argument("--out", default="demo")
     s.add_argument("--rover", type=int, default=4)
-    s.add_argument("--tof", type=int, default=0)
+    s.add_argument("--tof", type=int, default=4)
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--size", type=int, default=1024)
     s.add_argument("--workers", type=int)

@@ -39,6 +39,7 @@ class SceneOutcome:
     imaged_area_m2: float | None = None
     processed_at: datetime = field(default_factory=lambda: datetime.now(timezone.utc))
     traceback: str | None = None
+    artifacts: dict[str, bytes] = field(default_factory=dict)  # e.g. the labelled cloud (PLY)
 
     @property
     def n_rocks(self) -> int:
@@ -85,8 +86,14 @@ def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: in
             table = rocks_table(state, scene, config.pipeline_hash(pipeline), run_id)
             timings["catalog"] = time.perf_counter() - t0
             timings["total"] = time.perf_counter() - t_start
-            return SceneOutcome(scene, "ok", table, timings=timings, image_only="xyz" not in state,
-                                imaged_area_m2=imaged_area(state, config))
+            artifacts = {}
+            if "point_label" in state:
+                from rockcat.catalog.ply import labelled_ply
+
+                artifacts["cloud.ply"] = labelled_ply(state)
+            image_only = "xyz" not in state if scene.kind != "tof" else None
+            return SceneOutcome(scene, "ok", table, timings=timings, image_only=image_only,
+                                imaged_area_m2=imaged_area(state, config), artifacts=artifacts)
         except TRANSIENT:
             if attempt < retries:
                 time.sleep(0.5 * (attempt + 1))

@@ -1,0 +1,86 @@
+"""TOF part of ``rockcat eval``: boulders matched by point-footprint IoU >= 0.5.
+
+Domain: boulders at least ``min_size_m`` (largest truth dimension of the exposed part)
+with at least ``min_exposed`` of their surface exposed; dirt mounds are not boulders —
+reporting one is a false positive. Hard cases reported separately: nearly flush
+(embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
+would show alone... approximated by visible/alone < 0.5), far (range > 5 m).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+
+def _iou(a: set[int], b: set[int]) -> float:
+    return len(a & b) / max(len(a | b), 1)
+
+
+def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: float = 0.3) -> dict:
+    """Return per-subset tallies and the median principal-dimension error."""
+    from rockcat.evaluate import Tally
+
+    tallies: dict[str, Tally] = {}
+    dim_err: list[float] = []
+    mound_reported = mound_total = 0
+
+    def add(key, t):
+        tallies.setdefault(key, Tally()).add(t)
+
+    for f in files:
+        t = json.loads(f.read_text())
+        sid = t["scene_id"]
+        if scenes[scenes.scene_id == sid].empty:
+            continue
+        dets = by_scene.get(sid)
+        det_sets = [set(np.asarray(p, int).tolist()) for p in dets.point_indices] if dets is not None else []
+        det_dims = [sorted([r.length_m, r.width_m, r.height_m], reverse=True) for r in dets.itertuples()] if dets is not None else []
+        used: set[int] = set()
+        for b in sorted(t["boulders"], key=lambda b: -len(b["point_indices"])):
+            truth = set(b["point_indices"])
+            best, bj = 0.0, -1
+            for j, d in enumerate(det_sets):
+                if j in used:
+                    continue
+                v = _iou(truth, d)
+                if v > best:
+                    best, bj = v, j
+            matched = best >= 0.5
+            if matched:
+                used.add(bj)
+            if b["mound"]:
+                mound_total += 1
+                if matched:
+                    mound_reported += 1
+                    add("all", Tally(fp=1))
+                continue
+            in_domain = b["dims_m"][0] >= min_size_m and b["exposed_fraction"] >= min_exposed
+            if not in_domain:
+                continue
+            one = Tally(tp=1) if matched else Tally(fn=1)
+            if matched:
+                td = b["dims_m"]
+                errs = [abs(a - e) / e for a, e in zip(det_dims[bj], td) if e > 0]
+                dim_err.extend(errs)
+                one.width_err.append(float(np.median(errs)))
+            keys = ["all"]
+            if b["flush"]:
+                keys.append("nearly flush")
+            if b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5:
+                keys.append("partly hidden / edge-on")
+            if b["range_m"] > 5.0:
+                keys.append("far (> 5 m)")
+            for k in keys:
+                add(k, one)
+        for j in range(len(det_sets)):
+            if j not in used:
+                add("all", Tally(fp=1))
+    out = {k: v.report() for k, v in tallies.items()}
+    for v in out.values():
+        v["median_dim_rel_err"] = v.pop("median_width_rel_err")
+        v.pop("median_height_rel_err", None)
+    out["median_principal_dim_rel_err"] = float(np.median(dim_err)) if dim_err else None
+    out["mounds"] = {"total": mound_total, "reported": mound_reported}
+    return out
