@@ -190,6 +190,28 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_sfd(args) -> int:
+    from rockcat.catalog.sfd import from_catalog, plot
+
+    sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    sfd.table().to_csv(out.with_suffix(".csv"), index=False)
+    plot(sfd, out.with_suffix(".png"))
+    k = f"{sfd.k:.4f}" if sfd.k else "n/a (fewer than 5 rocks in range)"
+    print(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m^2; Golombek-Rapp k = {k} "
+          f"(fit over {sfd.d_min:g}-{sfd.d_max:g} m) -> {out.with_suffix('.csv')}, {out.with_suffix('.png')}")
+    return 0
+
+
+def cmd_compact(args) -> int:
+    from rockcat.catalog.compact import compact
+
+    s = compact(args.catalog)
+    print(f"{s['files_before']} files -> {s['files_after']}; {s['rocks']} rocks, {s['scenes']} scenes kept")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rockcat", description="Rock catalogues from mission data archives.")
     p.add_argument("--verbose", "-v", action="store_true", help="show tracebacks")
@@ -250,6 +272,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--parquet", metavar="FILE")
     s.add_argument("--max-rows", type=int, default=60)
     s.set_defaults(func=cmd_query)
+
+    s = sub.add_parser("sfd", help="size-frequency distribution and Golombek-Rapp fit (CSV + PNG)")
+    s.add_argument("--catalog", default=DEFAULT_CATALOG)
+    s.add_argument("--where", help="SQL condition on rocks, e.g. \"sol BETWEEN 1900 AND 1910\"")
+    s.add_argument("--d-min", type=float, default=0.1, help="smallest diameter of the fit (m)")
+    s.add_argument("--d-max", type=float, help="largest diameter of the fit (m)")
+    s.add_argument("--out", default="sfd", help="output prefix (writes PREFIX.csv and PREFIX.png)")
+    s.set_defaults(func=cmd_sfd)
+
+    s = sub.add_parser("compact", help="merge small catalogue files (no row lost or duplicated)")
+    s.add_argument("--catalog", default=DEFAULT_CATALOG)
+    s.set_defaults(func=cmd_compact)
 
     s = sub.add_parser("show", help="draw a scene's rocks, ellipses and axes to a PNG")
     s.add_argument("scene_id")

@@ -1,0 +1,128 @@
+"""Size-frequency analysis: cumulative number and fractional area against diameter,
+and the Golombek & Rapp (1997) model fit.
+
+For rocks of diameter D_i (``diameter_m``) over a total imaged area A (sum of the
+scenes' ``imaged_area_m2``):
+
+* cumulative number per m^2:      N(D) = #{D_i >= D} / A
+* cumulative fractional area:     F(D) = sum_{D_i >= D} (pi D_i^2 / 4) / A
+
+The model F_k(D) = k exp(-q(k) D) with q(k) = 1.79 + 0.152 / k is fitted for the rock
+abundance k by least squares on log F over the diameters in [d_min, d_max] (the range
+where the catalogue is complete), by a bounded scalar search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+
+def q_of_k(k: float) -> float:
+    """Golombek-Rapp exponent q(k) = 1.79 + 0.152 / k (per metre)."""
+    return 1.79 + 0.152 / k
+
+
+def model_fraction(d: np.ndarray, k: float) -> np.ndarray:
+    """Return F_k(D) = k exp(-q(k) D), the cumulative fractional area."""
+    return k * np.exp(-q_of_k(k) * np.asarray(d, float))
+
+
+@dataclass
+class SFD:
+    """A size-frequency distribution and its model fit."""
+
+    diameters_m: np.ndarray  # sorted descending
+    area_m2: float
+    cum_number_per_m2: np.ndarray
+    cum_fractional_area: np.ndarray
+    k: float | None
+    d_min: float
+    d_max: float
+
+    def table(self):
+        """Return a pandas DataFrame: diameter, cumulative number/m^2, fraction, model."""
+        import pandas as pd
+
+        return pd.DataFrame({
+            "diameter_m": self.diameters_m,
+            "cum_number_per_m2": self.cum_number_per_m2,
+            "cum_fractional_area": self.cum_fractional_area,
+            "model_fractional_area": model_fraction(self.diameters_m, self.k) if self.k else np.nan,
+        })
+
+
+def compute(diameters: np.ndarray, area_m2: float, d_min: float = 0.1, d_max: float | None = None) -> SFD:
+    """Return the SFD of ``diameters`` (m) over ``area_m2`` and the fitted k."""
+    d = np.sort(np.asarray(diameters, float)[np.isfinite(diameters) & (np.asarray(diameters) > 0)])[::-1]
+    if area_m2 <= 0:
+        raise ValueError("imaged area must be positive")
+    n = np.arange(1, d.size + 1) / area_m2
+    frac = np.cumsum(np.pi * d * d / 4) / area_m2
+    d_max = float(d_max if d_max is not None else (d.max() if d.size else d_min))
+    sel = (d >= d_min) & (d <= d_max)
+    k = None
+    if sel.sum() >= 5:
+        x, y = d[sel], np.log(frac[sel])
+
+        def cost(logk):
+            kk = np.exp(logk)
+            return float(np.sum((y - (np.log(kk) - q_of_k(kk) * x)) ** 2))
+
+        res = minimize_scalar(cost, bounds=(np.log(1e-4), np.log(0.9)), method="bounded", options={"xatol": 1e-6})
+        k = float(np.exp(res.x))
+    return SFD(d, float(area_m2), n, frac, k, d_min, d_max)
+
+
+def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0.1,
+                 d_max: float | None = None) -> SFD:
+    """Compute the SFD of the catalogue's rocks (optionally filtered by a SQL condition
+    on ``rocks``) over the imaged area of the ok scenes that have one."""
+    from rockcat.catalog.query import check_read_only, connect
+
+    cond = f"WHERE diameter_m IS NOT NULL AND ({where})" if where else "WHERE diameter_m IS NOT NULL"
+    sql = f"SELECT diameter_m FROM rocks {cond}"
+    check_read_only(sql)
+    con = connect(catalog)
+    try:
+        d = con.execute(sql).fetchnumpy()["diameter_m"]
+        area = con.execute("SELECT coalesce(sum(imaged_area_m2), 0) FROM scenes WHERE status = 'ok' "
+                           "AND imaged_area_m2 IS NOT NULL").fetchone()[0]
+    finally:
+        con.close()
+    if not area:
+        from rockcat.errors import RockcatError
+
+        raise RockcatError(f"{catalog}: no scene with an imaged area (image-only and TOF scenes have none)")
+    return compute(np.asarray(d, float), float(area), d_min, d_max)
+
+
+def plot(sfd: SFD, out: Path) -> Path:
+    """Write the log-log plot (cumulative number per m^2, cumulative fractional area
+    with the fitted model) as PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5), dpi=100)
+    a1.loglog(sfd.diameters_m, sfd.cum_number_per_m2, ".", ms=3)
+    a1.set_xlabel("diameter D (m)")
+    a1.set_ylabel("cumulative number >= D per m$^2$")
+    a2.loglog(sfd.diameters_m, sfd.cum_fractional_area, ".", ms=3, label="catalogue")
+    if sfd.k:
+        dd = np.linspace(max(sfd.d_min, 1e-3), max(sfd.diameters_m.max(), sfd.d_min * 2), 200)
+        a2.loglog(dd, model_fraction(dd, sfd.k), "-", label=f"Golombek-Rapp k = {sfd.k:.3f}")
+    a2.axvline(sfd.d_min, color="0.7", ls=":")
+    a2.set_xlabel("diameter D (m)")
+    a2.set_ylabel("cumulative fractional area >= D")
+    a2.legend()
+    fig.suptitle(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m$^2$")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out

@@ -1,0 +1,37 @@
+"""Size-frequency analysis: golden tests against the Golombek-Rapp model."""
+
+import numpy as np
+import pytest
+
+from rockcat.catalog.sfd import compute, model_fraction, q_of_k
+
+
+def sample_golombek(k: float, area: float, d_min: float, d_max: float, seed: int) -> np.ndarray:
+    """Diameters whose cumulative fractional area follows k exp(-q D): number density
+    n(D) = (4 k q / pi) exp(-q D) / D^2 per m^2 per metre of D."""
+    q = q_of_k(k)
+    grid = np.linspace(d_min, d_max, 20001)
+    dens = 4 * k * q / np.pi * np.exp(-q * grid) / grid**2
+    cdf = np.concatenate([[0], np.cumsum((dens[1:] + dens[:-1]) / 2 * np.diff(grid))])
+    rng = np.random.default_rng(seed)
+    count = rng.poisson(cdf[-1] * area)
+    return np.interp(rng.random(count) * cdf[-1], cdf, grid)
+
+
+@pytest.mark.parametrize("k", [0.05, 0.10, 0.20])
+def test_sampled_model_gives_k_back_within_5_percent(k):
+    # 20,000 m^2: the fractional area is dominated by the few large rocks, and smaller
+    # samples scatter by a few per cent from sampling noise alone
+    d = sample_golombek(k, area=20000.0, d_min=0.1, d_max=5.0, seed=int(k * 100))
+    sfd = compute(d, 20000.0, d_min=0.1, d_max=1.0)
+    assert abs(sfd.k - k) / k < 0.05
+
+
+def test_cumulative_curves_by_hand():
+    d = np.array([1.0, 0.5, 0.5, 0.2])
+    sfd = compute(d, 10.0, d_min=0.1)
+    assert np.allclose(sfd.diameters_m, [1.0, 0.5, 0.5, 0.2])
+    assert np.allclose(sfd.cum_number_per_m2, [0.1, 0.2, 0.3, 0.4])
+    a = np.pi / 4 * np.array([1.0, 0.25, 0.25, 0.04]) / 10
+    assert np.allclose(sfd.cum_fractional_area, np.cumsum(a))
+    assert model_fraction(0.0, 0.1) == pytest.approx(0.1)
