@@ -12,7 +12,7 @@ import xarray as xr
 
 from rockcat.catalog.schema import ROCKS_FILE_SCHEMA
 from rockcat.config import PipelineConfig
-from rockcat.scene import Scene
+from rockcat.scene import Scene, safe_text
 
 _SCENE_LEVEL = ("product_id", "instrument", "sol", "site", "drive")
 
@@ -61,13 +61,14 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
             else:
                 cols[name] = [_py(v) for v in vals]
         elif name == "rock_id":
-            cols[name] = [f"{scene.scene_id}:{i:04d}" for i in range(n)]
+            cols[name] = [f"{safe_text(scene.scene_id)}:{i:04d}" for i in range(n)]
         elif name == "scene_id":
-            cols[name] = [scene.scene_id] * n
+            cols[name] = [safe_text(scene.scene_id)] * n
         elif name == "source_path":
-            cols[name] = [scene.paths[0]] * n
+            cols[name] = [safe_text(scene.paths[0])] * n
         elif name in _SCENE_LEVEL:
-            cols[name] = [meta.get(name)] * n
+            v = meta.get(name)
+            cols[name] = [safe_text(v) if isinstance(v, str) else v] * n
         elif name == "acquired_at":
             cols[name] = [_parse_time(meta.get("acquired_at"))] * n
         elif name == "image_only":

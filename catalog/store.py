@@ -60,7 +60,8 @@ def scene_key(scene_id: str) -> str:
     """Return the file-name key of a scene: a safe slug plus a short hash of the id."""
     import hashlib
 
-    return f"{safe_name(scene_id, 60)}~{hashlib.blake2b(scene_id.encode(), digest_size=4).hexdigest()}"
+    raw = scene_id.encode("utf-8", "surrogateescape")
+    return f"{safe_name(scene_id, 60)}~{hashlib.blake2b(raw, digest_size=4).hexdigest()}"
 
 
 def _write_atomic(table: pa.Table, dest: Path, metadata: dict[bytes, bytes] | None = None) -> None:

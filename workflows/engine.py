@@ -22,7 +22,7 @@ from rockcat.catalog.store import Catalog, CatalogWriter
 from rockcat.config import PipelineConfig
 from rockcat.plugin import KIND_PIPELINE, ScanProblem
 from rockcat.process import SceneOutcome, process_scene, scene_row
-from rockcat.scene import Scene, hash_files
+from rockcat.scene import Scene, hash_files, safe_text
 
 
 @dataclass
@@ -86,7 +86,7 @@ def plan(scenes: list[Scene], problems: list[ScanProblem], catalog: Catalog, con
     records = catalog.scene_records()
     out = Plan()
     for s in scenes:
-        rec = records.get(s.scene_id)
+        rec = records.get(safe_text(s.scene_id))
         if force or rec is None:
             out.todo.append(s)
             continue
@@ -101,7 +101,8 @@ def plan(scenes: list[Scene], problems: list[ScanProblem], catalog: Catalog, con
     for p in problems:
         ps = problem_scene(p)
         rec = records.get(ps.scene_id)
-        if rec is not None and rec["input_hash"] == ps.input_hash and rec["error"] == f"{p.path}: {p.problem}" and not force:
+        same = rec is not None and rec["input_hash"] == ps.input_hash and rec["error"] == safe_text(f"{p.path}: {p.problem}")
+        if same and not force and not retry_failed:
             out.skipped[ps.scene_id] = "failed before (bad input)"
         else:
             out.problems.append((ps, p))
@@ -114,11 +115,11 @@ def commit(writer: CatalogWriter, outcome: SceneOutcome, config: PipelineConfig,
     catalogued (its record names their run as live) and records the error."""
     s = outcome.scene
     live = writer.run_id if outcome.status == "ok" else previous_run
-    partition = {"source_kind": s.kind, "mission": str(s.meta.get("mission") or "unknown")}
+    partition = {"source_kind": s.kind, "mission": safe_text(str(s.meta.get("mission") or "unknown"))}
     writer.commit(scene_row(outcome, config, live), outcome.rocks, partition)
     if outcome.status == "ok":
         for name, data in outcome.artifacts.items():
-            writer.write_artifact(s.scene_id, name, data)
+            writer.write_artifact(safe_text(s.scene_id), name, data)
 
 
 def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, client=None,
@@ -176,15 +177,26 @@ def _run_on_dask(client, scenes: list[Scene], config: PipelineConfig, run_id: st
 
 def _finish(writer: CatalogWriter, outcome: SceneOutcome, config: PipelineConfig, records: dict,
             summary: RunSummary, on_outcome) -> None:
-    prev = records.get(outcome.scene.scene_id, {})
+    prev = records.get(safe_text(outcome.scene.scene_id), {})
     previous_run = prev.get("run_id") if prev.get("run_id") else None
-    commit(writer, outcome, config, previous_run)
+    try:
+        commit(writer, outcome, config, previous_run)
+    except Exception as e:  # a scene whose results cannot be stored fails alone
+        import logging
+
+        outcome = SceneOutcome(outcome.scene, "failed", None, error_type=type(e).__name__,
+                               error=safe_text(f"{outcome.scene.path(0)}: cannot store results: {type(e).__name__}: {e}")[:2000],
+                               error_stage="catalog")
+        try:
+            commit(writer, outcome, config, previous_run)
+        except Exception:
+            logging.getLogger("rockcat").exception("cannot record the failure of %s", safe_text(outcome.scene.scene_id))
     if outcome.status == "ok":
         summary.ok += 1
         summary.rocks += outcome.n_rocks
     else:
         summary.failed += 1
-        summary.failures.append({"scene_id": outcome.scene.scene_id, "stage": outcome.error_stage or "",
+        summary.failures.append({"scene_id": safe_text(outcome.scene.scene_id), "stage": outcome.error_stage or "",
                                  "error": outcome.error or ""})
     summary.count(outcome.scene.kind, outcome.status, outcome.n_rocks)
     if on_outcome is not None:

@@ -271,13 +271,16 @@ def load(scene: Scene) -> xr.Dataset:
         dparms = xmeta.get("DERIVED_IMAGE_PARMS") or {}
         mc = dparms.get("MISSING_CONSTANT", (0.0, 0.0, 0.0))
         mc = np.asarray([float(_num(v)) for v in (mc if isinstance(mc, (list, tuple)) else (mc,) * 3)], np.float32)
-        null = np.all(xyz == mc, axis=-1) | ~np.isfinite(xyz).all(axis=-1) | (np.abs(xyz) > 1e4).any(axis=-1)
+        bad = ~np.isfinite(xyz).all(axis=-1)
+        if bad.any():
+            raise InputError(xyz_path, f"XYZ holds NaN or infinite values in {int(bad.sum())} pixels "
+                                       f"(nulls must be MISSING_CONSTANT {tuple(mc.tolist())})")
+        null = np.all(xyz == mc, axis=-1) | (np.abs(xyz) > 1e4).any(axis=-1)
+        if null.all():
+            raise InputError(xyz_path, "XYZ has no valid point (all null); remove it to process the image alone")
         xyz = np.where(null[..., None], np.nan, xyz).astype(np.float32)
         frame = str(dparms.get("REFERENCE_COORD_SYSTEM_NAME", (info.get("camera") or {}).get("frame", "ROVER_FRAME")))
-        if null.all():
-            attrs["xyz_note"] = "all-null XYZ: processed image-only"
-        else:
-            ds["xyz"] = (("y", "x", "xyz"), xyz, {"units": "m", "frame": frame, "axes": "x y z (z down)"})
+        ds["xyz"] = (("y", "x", "xyz"), xyz, {"units": "m", "frame": frame, "axes": "x y z (z down)"})
     ds.attrs.update(attrs)
     return ds
 

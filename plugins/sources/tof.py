@@ -78,7 +78,26 @@ def read_pcd_header(path: Path) -> dict:
     kind = out["DATA"][0]
     if kind not in ("ascii", "binary", "binary_compressed"):
         raise InputError(path, f"PCD DATA {kind!r} is not ascii, binary or binary_compressed")
-    counts = [int(c) for c in out.get("COUNT", ["1"] * len(fields))]
+    try:
+        counts = [int(c) for c in out.get("COUNT", ["1"] * len(fields))]
+    except ValueError:
+        raise InputError(path, "PCD header COUNT is not integers") from None
+    if len(counts) != len(fields) or min(counts + sizes) <= 0 or max(sizes) > 8:
+        raise InputError(path, "PCD header SIZE/COUNT are invalid")
+    if kind == "binary_compressed":
+        import struct
+
+        with open(path, "rb") as f:
+            f.seek(offset)
+            head8 = f.read(8)
+        if len(head8) < 8:
+            raise InputError(path, "PCD is truncated: no compressed block")
+        csize, usize = struct.unpack("<II", head8)
+        if usize != points * sum(s * c for s, c in zip(sizes, counts)):
+            raise InputError(path, f"PCD compressed block holds {usize} bytes, header needs "
+                                   f"{points * sum(s * c for s, c in zip(sizes, counts))}")
+        if offset + 8 + csize > path.stat().st_size:
+            raise InputError(path, "PCD is truncated: compressed block runs past the end of the file")
     if kind == "binary":
         need = offset + points * sum(s * c for s, c in zip(sizes, counts))
         if path.stat().st_size < need:

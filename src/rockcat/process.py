@@ -18,7 +18,7 @@ import xarray as xr
 from rockcat.config import PipelineConfig
 from rockcat.errors import InputError, RockcatError
 from rockcat.plugin import KIND_PIPELINE, sources
-from rockcat.scene import Scene
+from rockcat.scene import Scene, safe_text
 
 #: Errors worth a retry: the file system or network hiccupped, not the data.
 TRANSIENT = (TimeoutError, ConnectionError, BlockingIOError, InterruptedError)
@@ -114,6 +114,7 @@ def _failed(scene: Scene, t_start: float) -> SceneOutcome:
         msg = str(e)
     else:
         msg = f"{scene.path(0)}: {type(e).__name__}: {e}"
+    msg = safe_text(msg)
     msg = " ".join(msg.split())[:2000]
     return SceneOutcome(scene, "failed", None, error_type=type(e).__name__, error=msg, error_stage=stage,
                         timings={"total": time.perf_counter() - t_start}, traceback=traceback.format_exc())
@@ -124,20 +125,20 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
     s = outcome.scene
     pipeline = KIND_PIPELINE[s.kind]
     return {
-        "scene_id": s.scene_id,
+        "scene_id": safe_text(s.scene_id),
         "source_kind": s.kind,
         "source": s.source,
-        "root": s.root,
-        "source_paths": list(s.paths),
-        "product_id": s.meta.get("product_id"),
-        "mission": s.meta.get("mission"),
+        "root": safe_text(s.root),
+        "source_paths": [safe_text(p) for p in s.paths],
+        "product_id": safe_text(str(s.meta["product_id"])) if s.meta.get("product_id") is not None else None,
+        "mission": safe_text(str(s.meta["mission"])) if s.meta.get("mission") is not None else None,
         "sol": s.meta.get("sol"),
         "input_hash": s.input_hash,
         "pipeline_hash": config.pipeline_hash(pipeline),
         "pipeline": json.dumps(config.describe(pipeline), sort_keys=True, default=str),
         "status": outcome.status,
         "error_type": outcome.error_type,
-        "error": outcome.error,
+        "error": safe_text(outcome.error) if outcome.error else None,
         "error_stage": outcome.error_stage,
         "image_only": outcome.image_only,
         "n_rocks": outcome.n_rocks,

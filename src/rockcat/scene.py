@@ -50,6 +50,12 @@ class Scene:
         return cls(**d)
 
 
+def safe_text(text: str) -> str:
+    """Return ``text`` as valid UTF-8 for the catalogue: bytes of non-UTF-8 file names
+    (held as surrogate escapes by Python) become ``\\xNN`` escapes."""
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def hash_files(paths: list[Path], chunk: int = 1 << 20) -> str:
     """Return a hex BLAKE2b-128 digest of the bytes of ``paths`` in order."""
     h = hashlib.blake2b(digest_size=16)

@@ -1,0 +1,107 @@
+"""A corpus of broken inputs: each makes only its own scene fail, with a one-line
+error naming the file and the cause; the run finishes; other scenes are unaffected."""
+
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+from corpus import edit_label, set_xyz
+from rockcat.catalog.query import query
+from rockcat.synth.archive import synth
+from rockcat.synth.tof import render_frame
+from rockcat.synth.tof_archive import write_pcd
+
+pytestmark = pytest.mark.slow
+
+PCD_HEAD = "VERSION 0.7\nFIELDS {f}\nSIZE {s}\nTYPE {t}\nCOUNT {c}\nWIDTH {w}\nHEIGHT 1\nPOINTS {w}\nDATA ascii\n"
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("corpus")
+    synth(out, rover=12, tof=2, seed=21, size=128)
+    root = out / "archive"
+    ffls = sorted(root.rglob("*FFL*.IMG"))
+    xyl = lambda p: p.with_name(p.name.replace("FFL", "XYL"))  # noqa: E731
+    cases = {}
+
+    data = ffls[0].read_bytes()
+    ffls[0].write_bytes(data[: len(data) * 2 // 3])
+    cases["truncated"] = (ffls[0], "truncated")
+    edit_label(ffls[1], "RECORD_BYTES", "4096")
+    cases["record_bytes"] = (ffls[1], "truncated")
+    edit_label(ffls[2], "LINES", "512")
+    cases["lines"] = (ffls[2], "truncated")
+    edit_label(ffls[3], "SAMPLE_BITS", "8")
+    cases["sample_type"] = (ffls[3], "unsupported SAMPLE_TYPE MSB_INTEGER with SAMPLE_BITS 8")
+    edit_label(ffls[4], "LINES", "1000000000")
+    cases["huge"] = (ffls[4], "implausible image size")
+    edit_label(ffls[5], "^IMAGE", '("../../../../../../etc/passwd",1)')
+    cases["outside_root"] = (ffls[5], "points outside the scanned root")
+    edit_label(xyl(ffls[6]), "LINE_SAMPLES", "64")
+    edit_label(xyl(ffls[6]), "LINES", "64")
+    cases["size_mismatch"] = (xyl(ffls[6]), "XYZ is 64x64, image is 128x128")
+    set_xyz(xyl(ffls[7]), lambda a: a * 0)
+    cases["all_null_xyz"] = (xyl(ffls[7]), "no valid point (all null)")
+
+    def nan_inf(a):
+        a = a.copy()
+        a[:, 10:20, 10:20] = np.nan
+        a[:, 30, 30:40] = np.inf
+        return a
+
+    set_xyz(xyl(ffls[8]), nan_inf)
+    cases["nan_inf_xyz"] = (xyl(ffls[8]), "NaN or infinite values in 110 pixels")
+    bad_tof = root / "tof" / "bad-site" / "20260101T000000Z"
+    bad_tof.mkdir(parents=True)
+    (bad_tof / "empty.pcd").write_text(PCD_HEAD.format(f="x y z intensity", s="4 4 4 4", t="F F F F", c="1 1 1 1", w=0))
+    cases["empty_pcd"] = (bad_tof / "empty.pcd", "no points")
+    (bad_tof / "nointensity.pcd").write_text(PCD_HEAD.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=1) + "0 0 1\n")
+    cases["pcd_no_intensity"] = (bad_tof / "nointensity.pcd", "no intensity field")
+    (bad_tof / "garbage.pcd").write_bytes(b"\x89PNG\r\n\x1a\n" + os.urandom(2000))
+    cases["pcd_garbage"] = (bad_tof / "garbage.pcd", "PCD header")
+    # a frame in a folder whose name is not UTF-8: processed, stored with escapes
+    weird = root / "tof" / os.fsdecode(b"caf\xe9-pit") / "20260102T000000Z"
+    f = render_frame(3)
+    write_pcd(weird / "frame_0000.pcd", f.xyz, f.intensity)
+    # a symbolic-link loop in the tree
+    os.symlink("..", root / "tof" / "loop")
+    good = [p for i, p in enumerate(ffls) if i >= 9]
+    return root, cases, good
+
+
+def test_each_bad_input_fails_alone_with_a_clear_message(corpus, tmp_path):
+    from rockcat.workflows.flow import reprocess
+
+    root, cases, good = corpus
+    s = reprocess(roots=[str(root)], catalog=str(tmp_path / "cat"), workers=0)
+    rows = query(tmp_path / "cat", "SELECT scene_id, status, error, error_stage, source_paths FROM scenes").to_pylist()
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert s["failed"] == len(cases) == len(failed)
+    for name, (path, cause) in cases.items():
+        hits = [r for r in failed if path.name in r["error"] and cause in r["error"]]
+        assert len(hits) == 1, (name, [r["error"] for r in failed])
+        assert "\n" not in hits[0]["error"]
+    ok = {r["scene_id"] for r in rows if r["status"] == "ok"}
+    for p in good:
+        assert f"MER2:{p.stem}" in ok
+    assert s["ok"] == len(good) + 3  # + 2 good TOF frames + the non-UTF-8 one
+    weird = [r for r in rows if "caf\\xe9-pit" in r["scene_id"]]
+    assert len(weird) == 1 and weird[0]["status"] == "ok"
+    # nothing outside the root was read: the passwd pointer was refused before opening
+    assert not any("root:x:0" in (r["error"] or "") for r in rows)
+
+
+def test_rerun_over_the_corpus_is_stable(corpus, tmp_path):
+    from rockcat.workflows.flow import reprocess
+
+    root, cases, _ = corpus
+    cat = str(tmp_path / "cat")
+    first = reprocess(roots=[str(root)], catalog=cat, workers=0)
+    again = reprocess(roots=[str(root)], catalog=cat, workers=0)
+    assert again["ok"] == 0 and again["failed"] == 0 and again["skipped"] == first["ok"] + first["failed"]
+    retry = reprocess(roots=[str(root)], catalog=cat, workers=0, retry_failed=True)
+    assert retry["failed"] == len(cases) and retry["ok"] == 0
+
