@@ -1,0 +1,106 @@
+"""Fuzzing the PDS3 and PCD readers: mutated, truncated and spliced files raise only
+InputError (or load), never hang, never allocate from a lying label. Bounded to about
+a minute each (ROCKCAT_FUZZ_EXAMPLES to change)."""
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rockcat.errors import InputError
+from rockcat.plugin import ScanProblem
+from rockcat.plugins.sources import mer, tof
+from rockcat.scan import list_files
+
+pytestmark = pytest.mark.slow
+EXAMPLES = int(os.environ.get("ROCKCAT_FUZZ_EXAMPLES", "800"))
+FUZZ = settings(max_examples=EXAMPLES, deadline=10_000, suppress_health_check=list(HealthCheck), derandomize=True)
+
+
+@pytest.fixture(scope="module")
+def seeds(tmp_path_factory):
+    from rockcat.synth.archive import synth
+    from rockcat.synth.tof import render_frame
+    from rockcat.synth.tof_archive import write_pcd
+
+    out = tmp_path_factory.mktemp("fuzzseed")
+    synth(out, rover=1, tof=0, seed=3, size=64)
+    ffl = next((out / "archive").rglob("*FFL*.IMG"))
+    f = render_frame(1)
+    write_pcd(out / "a.pcd", f.xyz[:20, :20].copy(), f.intensity[:20, :20].copy(), "ascii")
+    write_pcd(out / "b.pcd", f.xyz[:20, :20].copy(), f.intensity[:20, :20].copy(), "binary")
+    return {"ffl": ffl.read_bytes(), "ffl_name": ffl.name, "xyl": ffl.with_name(ffl.name.replace("FFL", "XYL")).read_bytes(),
+            "pcd": [(out / "a.pcd").read_bytes(), (out / "b.pcd").read_bytes()]}
+
+
+def _mutate(data: bytes, ops) -> bytes:
+    b = bytearray(data)
+    for kind, pos, val in ops:
+        if not b:
+            break
+        p = pos % len(b)
+        if kind == 0:
+            b[p] = val
+        elif kind == 1:
+            del b[p:p + val]
+        elif kind == 2:
+            b[p:p] = bytes([val]) * (val % 17)
+        else:
+            b = b[:p]
+    return bytes(b)
+
+
+OPS = st.lists(st.tuples(st.integers(0, 3), st.integers(0, 1 << 20), st.integers(0, 255)), min_size=1, max_size=6)
+HEADER_BIAS = st.integers(0, 3)  # most mutations land in the label/header
+
+
+def _check_scan_and_load(source, root: Path):
+    for item in source.scan(root, list_files(root)):
+        if isinstance(item, ScanProblem):
+            assert item.problem and item.path
+            continue
+        try:
+            source.load(item)
+        except InputError as e:
+            assert e.problem
+
+
+@FUZZ
+@given(ops=OPS, bias=HEADER_BIAS, pair=st.booleans())
+def test_pds_reader(seeds, ops, bias, pair):
+    label_len = seeds["ffl"].index(b"\r\nEND\r\n") + 7
+    ops = [(k, p % label_len if bias else p, v) for k, p, v in ops]
+    with tempfile.TemporaryDirectory() as d:
+        root = Path(d)
+        (root / seeds["ffl_name"]).write_bytes(_mutate(seeds["ffl"], ops))
+        if pair:
+            (root / seeds["ffl_name"].replace("FFL", "XYL")).write_bytes(_mutate(seeds["xyl"], ops[::-1]))
+        _check_scan_and_load(mer.SOURCE, root)
+
+
+@FUZZ
+@given(ops=OPS, bias=HEADER_BIAS, which=st.integers(0, 1))
+def test_pcd_reader(seeds, ops, bias, which):
+    data = seeds["pcd"][which]
+    head_len = data.index(b"DATA") + 12
+    ops = [(k, p % head_len if bias else p, v) for k, p, v in ops]
+    with tempfile.TemporaryDirectory() as d:
+        root = Path(d)
+        (root / "site" / "20260101T000000Z").mkdir(parents=True)
+        (root / "site" / "20260101T000000Z" / "frame_0000.pcd").write_bytes(_mutate(data, ops))
+        _check_scan_and_load(tof.SOURCE, root)
+
+
+def test_lying_label_never_allocates():
+    """A label claiming 10^9 x 10^9 samples is refused before any allocation."""
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "2N123456789FFL0000P0000L0M1.IMG"
+        f.write_bytes(b"PDS_VERSION_ID = PDS3\r\nRECORD_BYTES = 2048\r\nLABEL_RECORDS = 1\r\n^IMAGE = 2\r\n"
+                      b"OBJECT = IMAGE\r\nLINES = 1000000000\r\nLINE_SAMPLES = 1000000000\r\nSAMPLE_TYPE = MSB_INTEGER\r\n"
+                      b"SAMPLE_BITS = 16\r\nBANDS = 1\r\nEND_OBJECT = IMAGE\r\nEND\r\n".ljust(2048, b" ") + np.zeros(64, ">i2").tobytes())
+        out = list(mer.scan(Path(d), [f]))
+        assert len(out) == 1 and "implausible image size" in out[0].problem
