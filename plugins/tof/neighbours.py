@@ -3,6 +3,7 @@ voxel grids, Euclidean components. Vectorised over all pairs at once."""
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import connected_components
@@ -13,11 +14,68 @@ def pairs_within(points: np.ndarray, radius: float, tree: cKDTree | None = None)
     """Return (i, j) index arrays of all ordered pairs with |p_i - p_j| <= radius, i == j
     included (every point is its own neighbour)."""
     tree = tree or cKDTree(points)
-    m = tree.sparse_distance_matrix(tree, radius, output_type="coo_matrix")
+    pq = tree.query_pairs(radius, output_type="ndarray")
     n = len(points)
-    i = np.concatenate([m.row, np.arange(n)])
-    j = np.concatenate([m.col, np.arange(n)])
+    self_ = np.arange(n)
+    i = np.concatenate([pq[:, 0], pq[:, 1], self_])
+    j = np.concatenate([pq[:, 1], pq[:, 0], self_])
     return i.astype(np.int64), j.astype(np.int64)
+
+
+_SUB = 2  # grid cells per radius: candidates come from a (2 * _SUB + 1)^3 block
+
+
+@nb.njit(cache=True, nogil=True)
+def _score_one(i, sp, sn, r2, starts, nx, ny, nz, cx, cy, cz):
+    """Score of sorted point ``i``: two passes over the candidate cells."""
+    px, py, pz = sp[i, 0], sp[i, 1], sp[i, 2]
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    cnt = 0
+    for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
+        for y in range(max(cy - _SUB, 0), min(cy + _SUB + 1, ny)):
+            base = (x * ny + y) * nz
+            for k in range(starts[base + max(cz - _SUB, 0)], starts[base + min(cz + _SUB + 1, nz)]):
+                ex = sp[k, 0] - px
+                ey = sp[k, 1] - py
+                ez = sp[k, 2] - pz
+                if ex * ex + ey * ey + ez * ez <= r2:
+                    sx += sp[k, 0]
+                    sy += sp[k, 1]
+                    sz += sp[k, 2]
+                    cnt += 1
+    sx /= cnt
+    sy /= cnt
+    sz /= cnt
+    acc = 0.0
+    for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
+        for y in range(max(cy - _SUB, 0), min(cy + _SUB + 1, ny)):
+            base = (x * ny + y) * nz
+            for k in range(starts[base + max(cz - _SUB, 0)], starts[base + min(cz + _SUB + 1, nz)]):
+                ex = sp[k, 0] - px
+                ey = sp[k, 1] - py
+                ez = sp[k, 2] - pz
+                if ex * ex + ey * ey + ez * ez <= r2:
+                    ox = sp[k, 0] - sx
+                    oy = sp[k, 1] - sy
+                    oz = sp[k, 2] - sz
+                    norm = np.sqrt(ox * ox + oy * oy + oz * oz)
+                    if norm > 1e-9:
+                        acc += (sn[k, 0] * ox + sn[k, 1] * oy + sn[k, 2] * oz) / norm
+    return acc
+
+
+@nb.njit(parallel=True, cache=True)
+def _score_grid(sp, sn, r, starts, dims, cells):
+    """Scores of points ``sp`` sorted by grid cell (z fastest); ``cells`` their cells."""
+    n = sp.shape[0]
+    out = np.empty(n)
+    r2 = r * r
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    for i in nb.prange(n):
+        out[i] = _score_one(i, sp, sn, r2, starts, nx, ny, nz, cells[i, 0], cells[i, 1], cells[i, 2])
+    return out
 
 
 def oversize_score(points: np.ndarray, normals: np.ndarray, radius: float,

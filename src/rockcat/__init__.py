@@ -9,7 +9,7 @@ scene model, plugin registry, configuration, CLI), ``workflows/``
 import os as _os
 
 # Open3D bundles an older TBB than numba's TBB layer accepts; use numba's own
-# work-queue layer (rockcat runs one kernel per process at a time).
-_os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")
+# OpenMP layer instead of probing TBB.
+_os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
 
 __version__ = "0.1.0"
