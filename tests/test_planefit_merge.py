@@ -46,7 +46,7 @@ def test_box_on_tilted_plane_is_found_with_its_height():
     box[80:120, 80:120] = True
     iou = ((large > 0) & box).sum() / ((large > 0) | box).sum()
     assert iou > 0.95
-    h = state["height_m"].values
+    h = state["ground_height_m"].values
     expected = 0.15 / np.sqrt(1 + 0.1**2 + 0.05**2)  # perpendicular height, eq. 4
     assert abs(np.median(h[85:115, 85:115]) - expected) < 0.002
     assert abs(np.median(h[62:75, 62:75])) < 0.002  # ground inside the rectangle lies on its plane
@@ -56,7 +56,7 @@ def test_box_on_tilted_plane_is_found_with_its_height():
 def test_refits_under_the_plane_ignore_the_rock():
     # a big box pulls a plain least-squares plane up; refits on points under it do not
     st = planefit.run(_scene([(60, 140, 60, 140, 0.3)]), planefit.PlaneFitParams())
-    assert abs(np.median(st["height_m"].values[22:40, 22:40])) < 0.005
+    assert abs(np.median(st["ground_height_m"].values[22:40, 22:40])) < 0.005
     st0 = planefit.run(_scene([(60, 140, 60, 140, 0.3)]), planefit.PlaneFitParams(refits=0))
     assert np.median(st0["height_m"].values[22:40, 22:40]) < -0.01
 

@@ -30,6 +30,19 @@ def fit_ground(xyz: np.ndarray, refits: int = 3, min_points: int = 10) -> np.nda
     return coef
 
 
+def recentre(coef: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+    """Return the plane moved along Z so that the median height of ``xyz`` above it is
+    zero. The refits under the plane keep rocks out of its orientation but sink it to
+    the lower envelope of the ground (about two noise levels low); the median of a
+    rectangle where rocks are a minority is the ground itself."""
+    h = height_above(xyz.reshape(-1, 3), coef)
+    h = h[np.isfinite(h)]
+    if h.size == 0:
+        return coef
+    a, b, c = coef
+    return np.array([a, b, c - float(np.median(h)) * np.sqrt(a * a + b * b + 1.0)])
+
+
 def height_above(xyz: np.ndarray, coef: np.ndarray) -> np.ndarray:
     """Return each point's perpendicular distance above the plane (m; NaN for NaN points).
 

@@ -27,7 +27,7 @@ import xarray as xr
 from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above
+from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
 
 
 @dataclass(frozen=True)
@@ -102,6 +102,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         coef = fit_ground(xyz[big].reshape(-1, 3), p.refits, p.min_points)
         if coef is None:
             continue
+        coef = recentre(coef, xyz[big])
         # the height difference inside the rock, its base included: footprint + 2 px rim
         rim_sl = tuple(slice(max(s.start - 2, 0), min(s.stop + 2, n)) for s, n in zip(sl, shape))
         rim = ndi.binary_dilation(combined[rim_sl] == k, iterations=2)
@@ -130,7 +131,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.2",
+    version="1.3",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

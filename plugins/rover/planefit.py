@@ -9,12 +9,18 @@ become range-based rock candidates.
 
 Beyond the paper, each documented and switchable:
 
+* the datum: after the refits the plane keeps its orientation but is moved to the
+  median height of the rectangle (the ground; see ``ground.recentre``) — the refits
+  alone sink it under the ground's lower envelope, and the 2 cm threshold would then
+  flag the ground itself.
 * ``fit_small`` — small candidates get the same targeted fit, so that with XYZ every
   rock's footprint comes from range data ("range wins", as in the merge of Gor et
   al.); image segments of one rock (its lit and shaded faces) then yield one rock.
 * ``noise_sigmas`` — the threshold is max(``min_height_m``, k x the robust noise of
   the ground heights in the rectangle): 2 cm is below stereo noise beyond a few
-  metres, and noise must not become rocks.
+  metres, and noise must not become rocks. Components then grow by hysteresis into
+  pixels above max(``min_height_m``/2, ``low_sigmas`` x noise) — the rock's base —
+  unless that reaches the rectangle's border or triples them.
 * a component that reaches the border of the expanded rectangle (not the image's) is
   terrain, not a rock: the rectangle was grown around the object to contain it.
 * every object also gets an elevation test for the merge stage: the mean height of
@@ -26,6 +32,12 @@ Beyond the paper, each documented and switchable:
   (a plausible height, half its metric width, above 3 standard errors). An object
   whose mean rise is under ``min_aspect`` times its width is a terrain swell, not a
   rock (rocks stand 0.25-0.5 of their width above the ground), and scores z <= 0.
+
+* ``sweep_windows_px`` — the same local-plane test also runs on overlapping square
+  tiles (each size, half-overlapping) over the valid XYZ, so that rocks mean shift
+  merged into the background — which the paper's object-driven fits never examine —
+  are found too. A component must lie inside its tile (not touch its border), so
+  every rock up to half a tile is judged in a tile that contains it.
 
 Scenes without XYZ pass through unchanged.
 """
@@ -39,7 +51,14 @@ import xarray as xr
 from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.ground import expanded_rect, fit_ground, ground_noise, height_above, touches_rect_border
+from rockcat.plugins.rover.ground import (
+    expanded_rect,
+    fit_ground,
+    ground_noise,
+    height_above,
+    recentre,
+    touches_rect_border,
+)
 
 
 @dataclass(frozen=True)
@@ -53,9 +72,35 @@ class PlaneFitParams:
     min_component_px: int = field(default=20, metadata={"help": "smallest rock component kept (px)"})
     fit_small: bool = field(default=True, metadata={"help": "also fit under small candidates (range wins)"})
     noise_sigmas: float = field(default=3.0, metadata={"help": "threshold >= this x robust ground noise (0: off)"})
+    low_sigmas: float = field(default=1.5, metadata={"help": "hysteresis: grow components above this x noise"})
     max_overlap: float = field(default=0.3, metadata={"help": "a component overlapping kept ones more is a duplicate"})
     corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
+    sweep_windows_px: tuple[int, ...] = field(default=(96, 256), metadata={"help": "background sweep tile sizes (px); () off"})
+    sweep_stride: int = field(default=2, metadata={"help": "pixel stride of the sweep's plane-fit samples"})
+
+
+def _hysteresis(h, thresh, low, excluded, big, shape, p):
+    """Yield component masks: seeds above ``thresh`` grown into pixels above ``low``
+    (the rock's base, under the seed threshold), unless growing reaches the rectangle's
+    border or more than triples the component — then the seed component alone."""
+    above = (h > thresh) & ~excluded
+    lab, _ = ndi.label(above, structure=np.ones((3, 3)))
+    sizes = np.bincount(lab.ravel())
+    low_lab, _ = ndi.label((h > low) & ~excluded, structure=np.ones((3, 3)))
+    low_sizes = np.bincount(low_lab.ravel())
+    for c in np.flatnonzero(sizes >= p.min_component_px):
+        if c == 0:
+            continue
+        comp = lab == c
+        if touches_rect_border(comp, big, shape):
+            continue
+        grown_id = low_lab[comp][0]
+        if low_sizes[grown_id] <= 3 * sizes[c]:
+            grown = low_lab == grown_id
+            if not touches_rect_border(grown, big, shape):
+                comp = grown
+        yield c, comp
 
 
 def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
@@ -69,6 +114,7 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
         coef = fit_ground(sub.reshape(-1, 3), p.refits, p.min_points)
         if coef is None:
             continue
+        coef = recentre(coef, sub)
         h = height_above(sub, coef).astype(np.float32)
         sigma = ground_noise(h)
         own_full = objs[sl] == k
@@ -88,26 +134,46 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
             zmap[sl][own_full] = z
             resolvable[sl][own_full] = 0.5 * span > 3 * se
         thresh = max(p.min_height_m, p.noise_sigmas * sigma)
-        above = (h > thresh) & ~excluded[big]
-        lab, n = ndi.label(above, structure=np.ones((3, 3)))
-        if n == 0:
-            continue
+        low = max(0.5 * p.min_height_m, p.low_sigmas * sigma)
         own = objs[big] == k
-        for c in np.unique(lab[own & (lab > 0)]):
-            comp = lab == c
-            if comp.sum() < p.min_component_px or touches_rect_border(comp, big, shape):
-                continue
-            yield k, big, comp, h
+        for _c, comp in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
+            if (comp & own).any():
+                yield k, big, comp, h
+
+
+def _sweep(xyz, excluded, shape, p):
+    """Yield (rectangle, component mask) of rock components found on sweep tiles."""
+    valid = np.isfinite(xyz[..., 2])
+    for size in p.sweep_windows_px:
+        step = max(size // 2, 1)
+        for r0 in range(0, max(shape[0] - step, 1), step):
+            for c0 in range(0, max(shape[1] - step, 1), step):
+                big = (slice(r0, min(r0 + size, shape[0])), slice(c0, min(c0 + size, shape[1])))
+                if valid[big].mean() < 0.3:
+                    continue
+                sub = xyz[big]
+                coef = fit_ground(sub[:: p.sweep_stride, :: p.sweep_stride].reshape(-1, 3), p.refits, p.min_points)
+                if coef is None:
+                    continue
+                coef = recentre(coef, sub[:: p.sweep_stride, :: p.sweep_stride])
+                h = height_above(sub, coef)
+                sigma = ground_noise(h[:: p.sweep_stride, :: p.sweep_stride])
+                thresh = max(p.min_height_m, p.noise_sigmas * sigma)
+                if not (h > thresh).any():
+                    continue
+                low = max(0.5 * p.min_height_m, p.low_sigmas * sigma)
+                for _c, comp in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
+                    yield big, comp, h
 
 
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
-    """Add ``large_cand`` (int32 labels 1..k of range-based candidates) and ``height_m``
+    """Add ``large_cand`` (int32 labels 1..k of range-based candidates) and ``ground_height_m``
     (float32 height above the local plane in metres where one was fitted, else NaN)."""
     shape = state["segments"].shape
     if "xyz" not in state:
         return state.assign(
             large_cand=(("y", "x"), np.zeros(shape, np.int32)),
-            height_m=(("y", "x"), np.full(shape, np.nan, np.float32)),
+            ground_height_m=(("y", "x"), np.full(shape, np.nan, np.float32)),
         )
     xyz = state["xyz"].values
     objs = state["pf_objects"].values.copy()
@@ -119,7 +185,9 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     zmap = np.full(shape, np.nan, np.float32)
     resolvable = np.zeros(shape, bool)
     cands = []
-    for _k, big, comp, h in _components(xyz, objs, excluded, shape, p, zmap, resolvable):
+    found = list(_components(xyz, objs, excluded, shape, p, zmap, resolvable))
+    found += [(None, big, comp, h) for big, comp, h in _sweep(xyz, excluded, shape, p)]
+    for _k, big, comp, h in found:
         hv = height[big]
         height[big] = np.where(np.isnan(hv) | (h > hv), h, hv)
         rr, cc = np.nonzero(comp)
@@ -145,7 +213,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     large = order[large]
     return state.assign(
         large_cand=(("y", "x"), large, {"description": "range-based rock candidates"}),
-        height_m=(("y", "x"), height, {"units": "m", "description": "height above the local ground plane"}),
+        ground_height_m=(("y", "x"), height, {"units": "m", "description": "height above the local ground plane"}),
         object_z=(("y", "x"), zmap, {"description": "object mean height / its standard error"}),
         object_resolvable=(("y", "x"), resolvable, {"description": "range could resolve a rock this size"}),
     )
@@ -154,7 +222,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.2",
+    version="1.5",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

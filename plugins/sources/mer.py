@@ -72,7 +72,12 @@ def _data_file(label_path: Path, meta, root: Path) -> tuple[Path, int]:
     ptr = meta.get("^IMAGE")
     if ptr is None:
         raise InputError(label_path, "label has no ^IMAGE pointer")
-    record_bytes = int(_num(meta.get("RECORD_BYTES", 0)) or 0)
+    try:
+        record_bytes = int(_num(meta.get("RECORD_BYTES", 0)) or 0)
+    except (TypeError, ValueError):
+        raise InputError(label_path, f"RECORD_BYTES is not an integer: {meta.get('RECORD_BYTES')!r}"[:300]) from None
+    if not 0 < record_bytes <= 1 << 24:
+        raise InputError(label_path, f"implausible RECORD_BYTES {record_bytes}")
     target, offset = label_path, None
     if isinstance(ptr, (list, tuple)):
         name = str(ptr[0])
@@ -84,10 +89,17 @@ def _data_file(label_path: Path, meta, root: Path) -> tuple[Path, int]:
         offset = 1
     else:
         offset = ptr
-    if isinstance(offset, dict):  # (file, <bytes>) form
-        off_bytes = int(offset["value"]) - 1
-    else:
-        off_bytes = (int(offset or 1) - 1) * record_bytes
+    try:
+        if isinstance(offset, dict):  # (file, <bytes>) form
+            off_bytes = int(offset["value"]) - 1
+        else:
+            off_bytes = (int(offset or 1) - 1) * record_bytes
+    except (TypeError, ValueError, KeyError):
+        raise InputError(label_path, f"^IMAGE pointer is malformed: {ptr!r}"[:300]) from None
+    if off_bytes < 0:
+        raise InputError(label_path, f"^IMAGE pointer is before the start of the file: {ptr!r}"[:300])
+    if "\x00" in str(target):
+        raise InputError(label_path, "^IMAGE file name holds a NUL byte")
     resolved = target.resolve()
     if resolved != label_path.resolve():
         try:
@@ -243,10 +255,20 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
             yield ScanProblem(e.path, e.problem, "mer", "rover")
         except OSError as e:
             yield ScanProblem(str(img), f"cannot read: {e.strerror or e}", "mer", "rover")
+        except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError) as e:
+            yield ScanProblem(str(img), f"malformed label ({type(e).__name__}: {e})"[:500], "mer", "rover")
 
 
 def load(scene: Scene) -> xr.Dataset:
-    """Load a MER scene: ``image_dn`` and, when paired, ``xyz``."""
+    """Load a MER scene: ``image_dn`` and, when paired, ``xyz``. Raises only
+    :class:`InputError` (or OSError from the file system) for bad data."""
+    try:
+        return _load(scene)
+    except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError) as e:
+        raise InputError(scene.path(0), f"malformed product ({type(e).__name__}: {e})"[:500]) from None
+
+
+def _load(scene: Scene) -> xr.Dataset:
     root = Path(scene.root)
     img_path = scene.path(0)
     arr, meta = _load_array(img_path, root)

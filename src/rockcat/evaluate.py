@@ -56,6 +56,10 @@ def _bin(w: float) -> str:
     return "< 0.10 m"
 
 
+def _range_bin(r: float) -> str:
+    return "range 0-5 m" if r < 5 else "range 5-10 m" if r < 10 else "range 10-20 m"
+
+
 def match(truth_ids: np.ndarray, det_ids: np.ndarray, n_truth: int, n_det: int, min_iou: float = 0.5):
     """Return [(truth index, det index, iou)] matched one-to-one by IoU >= ``min_iou``
     (labels start at 1; greedy by IoU, which is exact above 0.5)."""
@@ -132,7 +136,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
         for i, r in rocks_t.items():
             if not in_domain[i]:
                 continue
-            keys = [f"{mode}/all", f"{mode}/{_bin(r['width_m'])}"]
+            keys = [f"{mode}/all", f"{mode}/{_bin(r['width_m'])}", f"{mode}/{_range_bin(r['range_m'])}"]
             if t.get("steep"):
                 keys.append(f"{mode}/steep terrain")
             if r.get("touching"):
@@ -161,6 +165,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
                 w = d.width_m if metric_ok else None
                 if w is not None:
                     tally(f"{mode}/{_bin(w)}").add(fp)
+                    tally(f"{mode}/{_range_bin(d.range_m)}").add(fp)
                 if t.get("steep"):
                     tally(f"{mode}/steep terrain").add(fp)
                 scene_t.add(fp)

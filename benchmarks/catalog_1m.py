@@ -1,0 +1,110 @@
+"""Catalogue at scale: 1,000,000 rocks over 10,000 scenes; `rockcat sfd` and a group-by
+query timed on this machine, with peak memory.
+
+    .venv/bin/python benchmarks/catalog_1m.py [--rocks 1000000 --scenes 10000] [--keep DIR]
+
+Builds the catalogue with the real writer (one part per scene, then `rockcat compact`),
+then times, each in a fresh process (peak RSS from getrusage):
+  * the size-frequency analysis (`rockcat sfd`, CSV + PNG + Golombek-Rapp fit),
+  * `SELECT sol, count(*), median(diameter_m) FROM rocks GROUP BY sol`,
+both on the compacted catalogue and (for comparison) on the 10,000-file one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+REPO = Path(__file__).resolve().parents[1]
+RC = [sys.executable, "-m", "rockcat.cli"]
+
+
+def build(path: Path, rocks: int, scenes: int) -> float:
+    from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
+    from rockcat.catalog.store import Catalog
+
+    rng = np.random.default_rng(0)
+    per = rocks // scenes
+    t0 = time.perf_counter()
+    cat = Catalog(path)
+    now = datetime.now(timezone.utc)
+    with cat.writer("bench") as w:
+        for s in range(scenes):
+            sid = f"MER2:BENCH{s:06d}"
+            d = 0.05 + rng.exponential(0.12, per)
+            cols = {f.name: pa.nulls(per, f.type) for f in ROCKS_FILE_SCHEMA}
+            cols.update({
+                "rock_id": pa.array([f"{sid}:{i:04d}" for i in range(per)]),
+                "scene_id": pa.array([sid] * per), "run_id": pa.array(["bench"] * per),
+                "sol": pa.array(np.full(per, 1800 + s % 300, np.int32)),
+                "diameter_m": pa.array(d), "width_m": pa.array(d), "height_m": pa.array(d * 0.5),
+                "range_m": pa.array(rng.uniform(2, 30, per)), "angularity": pa.array(rng.random(per) * 0.1),
+                "circularity": pa.array(rng.random(per)), "method": pa.array(["small"] * per),
+            })
+            table = pa.table(cols, schema=ROCKS_FILE_SCHEMA)
+            row = {f.name: None for f in SCENES_SCHEMA}
+            row.update(scene_id=sid, source_kind="rover", status="ok", run_id="bench", n_rocks=per, sol=1800 + s % 300,
+                       imaged_area_m2=float(rng.uniform(100, 300)), processed_at=now, input_hash="h", pipeline_hash="p")
+            w.commit(row, table, {"source_kind": "rover", "mission": "MER2"})
+    return time.perf_counter() - t0
+
+
+def timed(cmd: list[str]) -> tuple[float, float, str]:
+    code = ("import resource, subprocess, sys, time; t=time.perf_counter(); "
+            "r=subprocess.run(sys.argv[1:], capture_output=True, text=True); dt=time.perf_counter()-t; "
+            "m=resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss/1024; "
+            "print(f'{dt:.3f} {m:.0f}'); print(r.stdout[-300:], r.stderr[-300:], file=sys.stderr)")
+    out = subprocess.run([sys.executable, "-c", code, *cmd], capture_output=True, text=True)
+    dt, mem = out.stdout.split()
+    return float(dt), float(mem), out.stderr.strip()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rocks", type=int, default=1_000_000)
+    ap.add_argument("--scenes", type=int, default=10_000)
+    ap.add_argument("--keep")
+    a = ap.parse_args()
+    base = Path(a.keep) if a.keep else Path(tempfile.mkdtemp())
+    cat = base / "cat"
+    if not cat.exists():
+        print(f"building {a.rocks} rocks over {a.scenes} scenes ...", flush=True)
+        print(f"  write: {build(cat, a.rocks, a.scenes):.1f} s (one atomic part per scene)", flush=True)
+    group = "SELECT sol, count(*) AS n, median(diameter_m) AS d FROM rocks GROUP BY sol ORDER BY sol"
+    for label in ("10,000 part files", "compacted"):
+        if label == "compacted":
+            t0 = time.perf_counter()
+            subprocess.run(RC + ["compact", "--catalog", str(cat)], check=True, capture_output=True)
+            print(f"  compact: {time.perf_counter() - t0:.1f} s")
+        for name, cmd in (("sfd", RC + ["sfd", "--catalog", str(cat), "--out", str(base / "sfd")]),
+                          ("group-by", RC + ["query", "--catalog", str(cat), group, "--max-rows", "5"])):
+            dt, mem, err = timed(cmd)
+            print(f"{label:18s} {name:9s} {dt:6.2f} s (process total, incl. start-up)  peak RSS {mem:6.0f} MiB", flush=True)
+    # in-process time of the work itself, without interpreter start-up
+    from rockcat.catalog.query import query
+    from rockcat.catalog.sfd import from_catalog
+
+    t0 = time.perf_counter()
+    from_catalog(cat)
+    t1 = time.perf_counter()
+    query(cat, group)
+    t2 = time.perf_counter()
+    print(f"in-process (compacted): sfd compute {t1 - t0:.2f} s, group-by {t2 - t1:.2f} s, "
+          f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    if not a.keep:
+        shutil.rmtree(base)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
