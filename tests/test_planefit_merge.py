@@ -38,8 +38,11 @@ def _scene(boxes, x0=4.0, noise=0.0, seed=0):
     return state
 
 
+PAPER = planefit.PlaneFitParams(sweep_windows_px=())  # object-driven fits only, as in the paper
+
+
 def test_box_on_tilted_plane_is_found_with_its_height():
-    state = planefit.run(_scene([(80, 120, 80, 120, 0.15)]), planefit.PlaneFitParams())
+    state = planefit.run(_scene([(80, 120, 80, 120, 0.15)]), PAPER)
     large = state["large_cand"].values
     assert large.max() == 1
     box = np.zeros_like(large, bool)
@@ -54,15 +57,28 @@ def test_box_on_tilted_plane_is_found_with_its_height():
 
 
 def test_refits_under_the_plane_ignore_the_rock():
-    # a big box pulls a plain least-squares plane up; refits on points under it do not
-    st = planefit.run(_scene([(60, 140, 60, 140, 0.3)]), planefit.PlaneFitParams())
-    assert abs(np.median(st["ground_height_m"].values[22:40, 22:40])) < 0.005
-    st0 = planefit.run(_scene([(60, 140, 60, 140, 0.3)]), planefit.PlaneFitParams(refits=0))
-    assert np.median(st0["height_m"].values[22:40, 22:40]) < -0.01
+    # a block in one corner tilts a plain least-squares plane; refits under it do not
+    from rockcat.plugins.rover.ground import fit_ground
+
+    xyz = _scene([(150, 200, 150, 200, 0.3)])["xyz"].values.reshape(-1, 3).astype(float)
+    a, b, c = fit_ground(xyz, refits=3)
+    assert abs(a - -0.1) < 1e-6 and abs(b - -0.05) < 1e-6
+    a0, b0, _ = fit_ground(xyz, refits=0)
+    assert abs(a0 - -0.1) > 0.01 or abs(b0 - -0.05) > 0.01
+
+
+def test_sweep_finds_a_rock_that_is_no_object():
+    state = _scene([(80, 120, 80, 120, 0.15)])
+    state["pf_objects"] = (("y", "x"), np.zeros((200, 200), np.int32))  # mean shift missed it
+    assert planefit.run(state, PAPER)["large_cand"].values.max() == 0
+    found = planefit.run(state, planefit.PlaneFitParams())["large_cand"].values
+    box = np.zeros((200, 200), bool)
+    box[80:120, 80:120] = True
+    assert ((found > 0) & box).sum() / ((found > 0) | box).sum() > 0.9
 
 
 def test_merge_keeps_real_rock_drops_low_relief_and_far():
-    p = planefit.PlaneFitParams(min_height_m=0.02)
+    p = PAPER
     near = merge.run(planefit.run(_scene([(80, 120, 80, 120, 0.15)]), p), merge.MergeParams())
     assert near.sizes["rock"] == 1
     assert abs(near["relief_m"].values[0] - 0.15 / np.sqrt(1.0125)) < 0.01
@@ -77,7 +93,7 @@ def test_merge_keeps_real_rock_drops_low_relief_and_far():
 
 
 def test_noise_raises_the_threshold():
-    st = planefit.run(_scene([(80, 120, 80, 120, 0.15)], noise=0.01, seed=2), planefit.PlaneFitParams())
+    st = planefit.run(_scene([(80, 120, 80, 120, 0.15)], noise=0.01, seed=2), PAPER)
     large = st["large_cand"].values
     # no noise blobs around the box survive as separate rocks
     assert large.max() == 1

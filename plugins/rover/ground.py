@@ -20,14 +20,31 @@ def fit_ground(xyz: np.ndarray, refits: int = 3, min_points: int = 10) -> np.nda
     for _ in range(refits + 1):
         if len(use) < 3:
             break
-        m = np.column_stack([use[:, 0], use[:, 1], np.ones(len(use))])
-        sol, *_ = np.linalg.lstsq(m, use[:, 2], rcond=None)
+        sol = _lsq_plane(use)
+        if sol is None:
+            break
         coef = sol
         below = pts[:, 2] >= pts[:, 0] * sol[0] + pts[:, 1] * sol[1] + sol[2]  # Z down: under the plane
         if below.sum() < min_points:
             break
         use = pts[below]
     return coef
+
+
+def _lsq_plane(pts: np.ndarray) -> np.ndarray | None:
+    """Least squares Z = A X + B Y + C by the 3 x 3 normal equations, centred for
+    conditioning. Plain NumPy reductions: the result does not depend on BLAS threads."""
+    x, y, z = pts[:, 0].astype(np.float64), pts[:, 1].astype(np.float64), pts[:, 2].astype(np.float64)
+    mx, my, mz = x.mean(), y.mean(), z.mean()
+    dx, dy, dz = x - mx, y - my, z - mz
+    sxx, sxy, syy = float(np.dot(dx, dx)), float(np.dot(dx, dy)), float(np.dot(dy, dy))
+    sxz, syz = float(np.dot(dx, dz)), float(np.dot(dy, dz))
+    det = sxx * syy - sxy * sxy
+    if det <= 1e-12 * max(sxx * syy, 1e-300):
+        return None
+    a = (sxz * syy - syz * sxy) / det
+    b = (syz * sxx - sxz * sxy) / det
+    return np.array([a, b, mz - a * mx - b * my])
 
 
 def recentre(coef: np.ndarray, xyz: np.ndarray) -> np.ndarray:

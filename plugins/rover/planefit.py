@@ -33,6 +33,10 @@ Beyond the paper, each documented and switchable:
   whose mean rise is under ``min_aspect`` times its width is a terrain swell, not a
   rock (rocks stand 0.25-0.5 of their width above the ground), and scores z <= 0.
 
+* ``split_touching`` — touching rocks make one component; it is split by a
+  watershed of the heights from its significant peaks (h-maxima with the detection
+  threshold as prominence), so a saddle deeper than the threshold separates rocks
+  while one rock's noisy top stays whole.
 * ``sweep_windows_px`` — the same local-plane test also runs on overlapping square
   tiles (each size, half-overlapping) over the valid XYZ, so that rocks mean shift
   merged into the background — which the paper's object-driven fits never examine —
@@ -78,6 +82,35 @@ class PlaneFitParams:
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
     sweep_windows_px: tuple[int, ...] = field(default=(96, 256), metadata={"help": "background sweep tile sizes (px); () off"})
     sweep_stride: int = field(default=2, metadata={"help": "pixel stride of the sweep's plane-fit samples"})
+    split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
+
+
+def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: int) -> list[np.ndarray]:
+    """Split a component holding several touching rocks: watershed of the heights from
+    markers at the significant peaks (h-maxima: the saddle between two peaks at least
+    ``prominence`` metres below the lower one). One peak: the component unchanged."""
+    from skimage.morphology import h_maxima
+    from skimage.segmentation import watershed
+
+    rows, cols = np.nonzero(comp)
+    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    sub = np.where(comp[r0:r1, c0:c1], np.nan_to_num(h[r0:r1, c0:c1], nan=0.0), 0.0)
+    if sub.size < 2 * min_px:
+        return [comp]
+    # h_maxima works on integers: millimetres
+    peaks = h_maxima(np.round(sub * 1000).astype(np.int32), max(int(prominence * 1000), 1))
+    markers, n = ndi.label(peaks & comp[r0:r1, c0:c1])
+    if n <= 1:
+        return [comp]
+    lab = watershed(-sub, markers, mask=comp[r0:r1, c0:c1])
+    parts = []
+    for k in range(1, n + 1):
+        m = lab == k
+        if m.sum() >= min_px:
+            full = np.zeros_like(comp)
+            full[r0:r1, c0:c1] = m
+            parts.append(full)
+    return parts or [comp]
 
 
 def _hysteresis(h, thresh, low, excluded, big, shape, p):
@@ -100,7 +133,11 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
             grown = low_lab == grown_id
             if not touches_rect_border(grown, big, shape):
                 comp = grown
-        yield c, comp
+        if p.split_touching:
+            for part in split_touching(comp, h, thresh, p.min_component_px):
+                yield c, part
+        else:
+            yield c, comp
 
 
 def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
@@ -222,7 +259,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.5",
+    version="1.6",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

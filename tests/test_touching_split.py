@@ -1,0 +1,27 @@
+"""Touching rocks are split at a significant saddle; one rock is not split by noise."""
+
+import numpy as np
+
+from rockcat.plugins.rover.planefit import split_touching
+
+
+def _bumps(centres, shape=(80, 120), radius=14, height=0.12):
+    r, c = np.mgrid[0 : shape[0], 0 : shape[1]]
+    h = np.zeros(shape)
+    for cr, cc in centres:
+        h = np.maximum(h, height * np.sqrt(np.clip(1 - ((r - cr) ** 2 + (c - cc) ** 2) / radius**2, 0, None)))
+    return h
+
+
+def test_two_touching_rocks_become_two():
+    h = _bumps([(40, 45), (40, 70)])
+    parts = split_touching(h > 0.01, h, 0.02, 20)
+    assert len(parts) == 2
+    assert parts[0][40, 45] != parts[1][40, 45] and (parts[0][40, 45] or parts[1][40, 45])
+
+
+def test_one_noisy_rock_stays_whole():
+    rng = np.random.default_rng(0)
+    h = _bumps([(40, 60)]) + rng.normal(0, 0.003, (80, 120))
+    parts = split_touching(h > 0.02, h, 0.02, 20)
+    assert len(parts) == 1
