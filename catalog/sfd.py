@@ -43,15 +43,30 @@ class SFD:
     d_min: float
     d_max: float
 
-    def table(self):
-        """Return a pandas DataFrame: diameter, cumulative number/m^2, fraction, model."""
+    def curve(self, points: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return (D, N(>=D) per m^2, F(>=D)) at ``points`` log-spaced diameters between
+        the smallest and largest rock (the usual presentation of an SFD)."""
+        if self.diameters_m.size == 0:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        d_asc = self.diameters_m[::-1]
+        grid = np.geomspace(d_asc[0], d_asc[-1], points) if d_asc[-1] > d_asc[0] else d_asc[:1]
+        # rocks >= D: count from the descending arrays
+        idx = d_asc.size - np.searchsorted(d_asc, grid, side="left")
+        n = idx / self.area_m2
+        f = np.where(idx > 0, self.cum_fractional_area[np.maximum(idx - 1, 0)], 0.0)
+        return grid, n, f
+
+    def table(self, points: int = 200):
+        """Return a pandas DataFrame at log-spaced diameters: diameter, cumulative number
+        per m^2, cumulative fractional area, and the fitted model's fraction."""
         import pandas as pd
 
+        d, n, f = self.curve(points)
         return pd.DataFrame({
-            "diameter_m": self.diameters_m,
-            "cum_number_per_m2": self.cum_number_per_m2,
-            "cum_fractional_area": self.cum_fractional_area,
-            "model_fractional_area": model_fraction(self.diameters_m, self.k) if self.k else np.nan,
+            "diameter_m": d,
+            "cum_number_per_m2": n,
+            "cum_fractional_area": f,
+            "model_fractional_area": model_fraction(d, self.k) if self.k else np.nan,
         })
 
 
@@ -109,10 +124,11 @@ def plot(sfd: SFD, out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5), dpi=100)
-    a1.loglog(sfd.diameters_m, sfd.cum_number_per_m2, ".", ms=3)
+    d, n, f = sfd.curve(400)
+    a1.loglog(d, n, ".-", ms=3)
     a1.set_xlabel("diameter D (m)")
     a1.set_ylabel("cumulative number >= D per m$^2$")
-    a2.loglog(sfd.diameters_m, sfd.cum_fractional_area, ".", ms=3, label="catalogue")
+    a2.loglog(d, f, ".-", ms=3, label="catalogue")
     if sfd.k:
         dd = np.linspace(max(sfd.d_min, 1e-3), max(sfd.diameters_m.max(), sfd.d_min * 2), 200)
         a2.loglog(dd, model_fraction(dd, sfd.k), "-", label=f"Golombek-Rapp k = {sfd.k:.3f}")

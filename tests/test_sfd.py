@@ -35,3 +35,14 @@ def test_cumulative_curves_by_hand():
     a = np.pi / 4 * np.array([1.0, 0.25, 0.25, 0.04]) / 10
     assert np.allclose(sfd.cum_fractional_area, np.cumsum(a))
     assert model_fraction(0.0, 0.1) == pytest.approx(0.1)
+
+
+def test_curve_at_log_spaced_diameters_matches_the_exact_counts():
+    rng = np.random.default_rng(5)
+    d = 0.05 + rng.exponential(0.2, 5000)
+    sfd = compute(d, 100.0, d_min=0.1)
+    grid, n, f = sfd.curve(50)
+    for g, nn, ff in zip(grid, n, f):
+        sel = d >= g
+        assert nn == pytest.approx(sel.sum() / 100.0)
+        assert ff == pytest.approx((np.pi * d[sel] ** 2 / 4).sum() / 100.0)

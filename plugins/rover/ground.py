@@ -87,18 +87,3 @@ def expanded_rect(sl: tuple[slice, slice], shape: tuple[int, int], factor: float
         grow = int(np.ceil(size * (factor - 1) / 2.0))
         out.append(slice(max(s.start - grow, 0), min(s.stop + grow, n)))
     return out[0], out[1]
-
-
-def touches_rect_border(mask: np.ndarray, big: tuple[slice, slice], shape: tuple[int, int]) -> bool:
-    """True when ``mask`` (cropped to ``big``) reaches an edge of the rectangle that is
-    not also an edge of the image."""
-    r, c = big
-    if r.start > 0 and mask[0].any():
-        return True
-    if r.stop < shape[0] and mask[-1].any():
-        return True
-    if c.start > 0 and mask[:, 0].any():
-        return True
-    if c.stop < shape[1] and mask[:, -1].any():
-        return True
-    return False

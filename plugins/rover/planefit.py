@@ -55,14 +55,7 @@ import xarray as xr
 from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.ground import (
-    expanded_rect,
-    fit_ground,
-    ground_noise,
-    height_above,
-    recentre,
-    touches_rect_border,
-)
+from rockcat.plugins.rover.ground import expanded_rect, fit_ground, ground_noise, height_above, recentre
 
 
 @dataclass(frozen=True)
@@ -88,60 +81,61 @@ class PlaneFitParams:
 def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: int) -> list[np.ndarray]:
     """Split a component holding several touching rocks: watershed of the heights from
     markers at the significant peaks (h-maxima: the saddle between two peaks at least
-    ``prominence`` metres below the lower one). One peak: the component unchanged."""
+    ``prominence`` metres below the lower one). One peak: the component unchanged.
+    ``comp`` and ``h`` are crops of the same shape; returns masks of that shape."""
     from skimage.morphology import h_maxima
     from skimage.segmentation import watershed
 
-    rows, cols = np.nonzero(comp)
-    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
-    sub = np.where(comp[r0:r1, c0:c1], np.nan_to_num(h[r0:r1, c0:c1], nan=0.0), 0.0)
-    if sub.size < 2 * min_px:
+    if comp.sum() < 2 * min_px:
         return [comp]
-    # h_maxima works on integers: millimetres
-    peaks = h_maxima(np.round(sub * 1000).astype(np.int32), max(int(prominence * 1000), 1))
-    markers, n = ndi.label(peaks & comp[r0:r1, c0:c1])
+    sub = np.where(comp, np.nan_to_num(h, nan=0.0), 0.0)
+    peaks = h_maxima(np.round(sub * 1000).astype(np.int32), max(int(prominence * 1000), 1))  # in mm
+    markers, n = ndi.label(peaks & comp)
     if n <= 1:
         return [comp]
-    lab = watershed(-sub, markers, mask=comp[r0:r1, c0:c1])
-    parts = []
-    for k in range(1, n + 1):
-        m = lab == k
-        if m.sum() >= min_px:
-            full = np.zeros_like(comp)
-            full[r0:r1, c0:c1] = m
-            parts.append(full)
+    lab = watershed(-sub, markers, mask=comp)
+    parts = [lab == k for k in range(1, n + 1) if (lab == k).sum() >= min_px]
     return parts or [comp]
 
 
+def _touches(sl: tuple[slice, slice], big: tuple[slice, slice], shape: tuple[int, int]) -> bool:
+    """True when a component's box ``sl`` (rectangle coordinates) reaches an edge of the
+    rectangle ``big`` that is not an edge of the image."""
+    (r, c), (br, bc) = sl, big
+    h, w = br.stop - br.start, bc.stop - bc.start
+    return ((r.start == 0 and br.start > 0) or (r.stop == h and br.stop < shape[0])
+            or (c.start == 0 and bc.start > 0) or (c.stop == w and bc.stop < shape[1]))
+
+
 def _hysteresis(h, thresh, low, excluded, big, shape, p):
-    """Yield component masks: seeds above ``thresh`` grown into pixels above ``low``
-    (the rock's base, under the seed threshold), unless growing reaches the rectangle's
-    border or more than triples the component — then the seed component alone."""
+    """Yield (rows, cols) in rectangle coordinates of rock components: seeds above
+    ``thresh`` grown into pixels above ``low`` (the rock's base, under the seed
+    threshold), unless growing reaches the rectangle's border or more than triples the
+    component — then the seed component alone; touching rocks split (``split_touching``)."""
     above = (h > thresh) & ~excluded
-    lab, _ = ndi.label(above, structure=np.ones((3, 3)))
+    lab, n = ndi.label(above, structure=np.ones((3, 3)))
+    if n == 0:
+        return
     sizes = np.bincount(lab.ravel())
     low_lab, _ = ndi.label((h > low) & ~excluded, structure=np.ones((3, 3)))
     low_sizes = np.bincount(low_lab.ravel())
-    for c in np.flatnonzero(sizes >= p.min_component_px):
-        if c == 0:
+    low_boxes = ndi.find_objects(low_lab)
+    for c, sl in enumerate(ndi.find_objects(lab), start=1):
+        if sl is None or sizes[c] < p.min_component_px or _touches(sl, big, shape):
             continue
-        comp = lab == c
-        if touches_rect_border(comp, big, shape):
-            continue
-        grown_id = low_lab[comp][0]
-        if low_sizes[grown_id] <= 3 * sizes[c]:
-            grown = low_lab == grown_id
-            if not touches_rect_border(grown, big, shape):
-                comp = grown
-        if p.split_touching:
-            for part in split_touching(comp, h, thresh, p.min_component_px):
-                yield c, part
-        else:
-            yield c, comp
+        comp = lab[sl] == c
+        gid = int(low_lab[sl][comp][0])
+        if low_sizes[gid] <= 3 * sizes[c] and not _touches(low_boxes[gid - 1], big, shape):
+            sl = low_boxes[gid - 1]
+            comp = low_lab[sl] == gid
+        parts = split_touching(comp, h[sl], thresh, p.min_component_px) if p.split_touching else [comp]
+        for part in parts:
+            rr, cc = np.nonzero(part)
+            yield rr + sl[0].start, cc + sl[1].start
 
 
 def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
-    """Yield (object id, rectangle, component mask, heights) per range-based component;
+    """Yield (rectangle, rows, cols, heights) per range-based component of an object;
     fill ``zmap`` / ``resolvable`` with each object's elevation test."""
     for k, sl in enumerate(ndi.find_objects(objs), start=1):
         if sl is None:
@@ -172,35 +166,35 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
             resolvable[sl][own_full] = 0.5 * span > 3 * se
         thresh = max(p.min_height_m, p.noise_sigmas * sigma)
         low = max(0.5 * p.min_height_m, p.low_sigmas * sigma)
-        own = objs[big] == k
-        for _c, comp in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
-            if (comp & own).any():
-                yield k, big, comp, h
+        for rr, cc in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
+            if own_big[rr, cc].any():
+                yield big, rr, cc, h
 
 
 def _sweep(xyz, excluded, shape, p):
-    """Yield (rectangle, component mask) of rock components found on sweep tiles."""
+    """Yield (rectangle, rows, cols, heights) of rock components found on sweep tiles."""
     valid = np.isfinite(xyz[..., 2])
     for size in p.sweep_windows_px:
         step = max(size // 2, 1)
         for r0 in range(0, max(shape[0] - step, 1), step):
             for c0 in range(0, max(shape[1] - step, 1), step):
                 big = (slice(r0, min(r0 + size, shape[0])), slice(c0, min(c0 + size, shape[1])))
-                if valid[big].mean() < 0.3:
+                if valid[big].mean() < 0.3 or excluded[big].all():
                     continue
                 sub = xyz[big]
-                coef = fit_ground(sub[:: p.sweep_stride, :: p.sweep_stride].reshape(-1, 3), p.refits, p.min_points)
+                thin = sub[:: p.sweep_stride, :: p.sweep_stride]
+                coef = fit_ground(thin.reshape(-1, 3), p.refits, p.min_points)
                 if coef is None:
                     continue
-                coef = recentre(coef, sub[:: p.sweep_stride, :: p.sweep_stride])
-                h = height_above(sub, coef)
-                sigma = ground_noise(h[:: p.sweep_stride, :: p.sweep_stride])
+                coef = recentre(coef, thin)
+                sigma = ground_noise(height_above(thin, coef))
                 thresh = max(p.min_height_m, p.noise_sigmas * sigma)
+                h = height_above(sub, coef)
                 if not (h > thresh).any():
                     continue
                 low = max(0.5 * p.min_height_m, p.low_sigmas * sigma)
-                for _c, comp in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
-                    yield big, comp, h
+                for rr, cc in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
+                    yield big, rr, cc, h
 
 
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
@@ -222,12 +216,14 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     zmap = np.full(shape, np.nan, np.float32)
     resolvable = np.zeros(shape, bool)
     cands = []
-    found = list(_components(xyz, objs, excluded, shape, p, zmap, resolvable))
-    found += [(None, big, comp, h) for big, comp, h in _sweep(xyz, excluded, shape, p)]
-    for _k, big, comp, h in found:
-        hv = height[big]
-        height[big] = np.where(np.isnan(hv) | (h > hv), h, hv)
-        rr, cc = np.nonzero(comp)
+    fitted = {}
+    for big, rr, cc, h in list(_components(xyz, objs, excluded, shape, p, zmap, resolvable)) + list(
+            _sweep(xyz, excluded, shape, p)):
+        key = (big[0].start, big[0].stop, big[1].start, big[1].stop)
+        if key not in fitted:  # keep the highest estimate where rectangles overlap
+            fitted[key] = True
+            hv = height[big]
+            height[big] = np.where(np.isnan(hv) | (h > hv), h, hv)
         cands.append((rr + big[0].start, cc + big[1].start))
     # largest first; a component mostly covered by kept ones is the same rock again
     cands.sort(key=lambda rc: -rc[0].size)

@@ -27,12 +27,19 @@ _SUB = 2  # grid cells per radius: candidates come from a (2 * _SUB + 1)^3 block
 
 @nb.njit(cache=True, nogil=True)
 def _score_one(i, sp, sn, r2, starts, nx, ny, nz, cx, cy, cz):
-    """Score of sorted point ``i``: two passes over the candidate cells."""
+    """Score of sorted point ``i``: one pass over the candidate cells collects the
+    neighbours (and their centroid), a second over the collected ones sums cosines."""
     px, py, pz = sp[i, 0], sp[i, 1], sp[i, 2]
+    total = 0
+    for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
+        for y in range(max(cy - _SUB, 0), min(cy + _SUB + 1, ny)):
+            base = (x * ny + y) * nz
+            total += starts[base + min(cz + _SUB + 1, nz)] - starts[base + max(cz - _SUB, 0)]
+    buf = np.empty(total, np.int64)
+    cnt = 0
     sx = 0.0
     sy = 0.0
     sz = 0.0
-    cnt = 0
     for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
         for y in range(max(cy - _SUB, 0), min(cy + _SUB + 1, ny)):
             base = (x * ny + y) * nz
@@ -44,25 +51,20 @@ def _score_one(i, sp, sn, r2, starts, nx, ny, nz, cx, cy, cz):
                     sx += sp[k, 0]
                     sy += sp[k, 1]
                     sz += sp[k, 2]
+                    buf[cnt] = k
                     cnt += 1
     sx /= cnt
     sy /= cnt
     sz /= cnt
     acc = 0.0
-    for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
-        for y in range(max(cy - _SUB, 0), min(cy + _SUB + 1, ny)):
-            base = (x * ny + y) * nz
-            for k in range(starts[base + max(cz - _SUB, 0)], starts[base + min(cz + _SUB + 1, nz)]):
-                ex = sp[k, 0] - px
-                ey = sp[k, 1] - py
-                ez = sp[k, 2] - pz
-                if ex * ex + ey * ey + ez * ez <= r2:
-                    ox = sp[k, 0] - sx
-                    oy = sp[k, 1] - sy
-                    oz = sp[k, 2] - sz
-                    norm = np.sqrt(ox * ox + oy * oy + oz * oz)
-                    if norm > 1e-9:
-                        acc += (sn[k, 0] * ox + sn[k, 1] * oy + sn[k, 2] * oz) / norm
+    for m in range(cnt):
+        k = buf[m]
+        ox = sp[k, 0] - sx
+        oy = sp[k, 1] - sy
+        oz = sp[k, 2] - sz
+        norm = np.sqrt(ox * ox + oy * oy + oz * oz)
+        if norm > 1e-9:
+            acc += (sn[k, 0] * ox + sn[k, 1] * oy + sn[k, 2] * oz) / norm
     return acc
 
 
