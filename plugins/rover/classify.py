@@ -9,7 +9,9 @@ Beyond the paper:
 
 * **Sky** is found first and excluded, so that neither sky nor "background = sky"
   ever happens. A region is sky when it is connected to the top edge through sky
-  regions, is smooth (mean 5x5 local std under ``sky_max_texture``), is not darker
+  regions, is smooth (mean 5x5 local std under max(``sky_max_texture``, ``sky_texture_ratio`` x
+  the median local std of the scene's ground, i.e. of pixels 5 deg below the horizon) —
+  the 8-bit stretch scales sensor noise differently per image), is not darker
   than the ground background, and — when known — lies above ``sky_min_elevation_deg``
   (camera model in the local-level frame) and has no XYZ (null fraction above
   ``sky_min_null_fraction``). Rocks that matter lie well below the horizon: at 30 m
@@ -44,6 +46,7 @@ class ClassifyParams:
     shadow_max_std: float = field(default=15.0, metadata={"help": "shadow: 8-bit std below this"})
     detect_sky: bool = field(default=True, metadata={"help": "find and exclude sky"})
     sky_max_texture: float = field(default=4.0, metadata={"help": "sky: mean 5x5 local std below this (8-bit)"})
+    sky_texture_ratio: float = field(default=0.85, metadata={"help": "sky: or below this x the ground's median local std"})
     sky_min_elevation_deg: float = field(default=-3.0, metadata={"help": "sky: median ray elevation above (deg)"})
     sky_min_null_fraction: float = field(default=0.9, metadata={"help": "sky: XYZ null fraction above"})
     image_only_filter: bool = field(default=True, metadata={"help": "reject soil texture when there is no XYZ"})
@@ -54,13 +57,20 @@ class ClassifyParams:
 def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, p: ClassifyParams) -> np.ndarray:
     """Return a boolean per-region array: True for sky regions."""
     cnt, mean, _ = region_stats(seg, img8, n)
-    _, texture, _ = region_stats(seg, local_std(img8), n)
-    ok = texture < p.sky_max_texture
+    lstd = local_std(img8)
+    _, texture, _ = region_stats(seg, lstd, n)
+    below = np.ones(seg.shape, bool)
+    elev = None
     if "camera" in state.attrs:
         cam = CAHV.from_dict(json.loads(state.attrs["camera"]))
         level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else None
         elev = elevation_map(cam, seg.shape, level)
-        # median elevation per region via sorting is costly; the mean is enough here
+        below = elev < p.sky_min_elevation_deg - 5.0  # clearly ground
+    # smooth relative to this scene's own ground (the 8-bit stretch scales the noise)
+    ground_tex = float(np.median(lstd[below])) if below.any() else 0.0
+    ok = texture < max(p.sky_max_texture, p.sky_texture_ratio * ground_tex)
+    if elev is not None:
+        # the mean elevation per region is enough here (a median would need sorting)
         _, mean_elev, _ = region_stats(seg, elev, n)
         ok &= mean_elev > p.sky_min_elevation_deg
     if "xyz" in state:
@@ -167,7 +177,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.0",
+    version="1.1",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",
