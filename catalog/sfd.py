@@ -9,7 +9,7 @@ scenes' ``imaged_area_m2``):
 
 The model F_k(D) = k exp(-q(k) D) with q(k) = 1.79 + 0.152 / k is fitted for the rock
 abundance k by least squares on log F over the diameters in [d_min, d_max] (the range
-where the catalogue is complete), by a bounded scalar search.
+where the catalogue is complete), by a golden-section search over log k.
 """
 
 from __future__ import annotations
@@ -18,7 +18,24 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+
+
+def golden_min(f, lo: float, hi: float, tol: float = 1e-7) -> float:
+    """Return the minimiser of a unimodal ``f`` on [lo, hi] (golden-section search)."""
+    g = (np.sqrt(5.0) - 1) / 2
+    a, b = lo, hi
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > tol:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = f(d)
+    return (a + b) / 2
 
 
 def q_of_k(k: float) -> float:
@@ -87,8 +104,7 @@ def compute(diameters: np.ndarray, area_m2: float, d_min: float = 0.1, d_max: fl
             kk = np.exp(logk)
             return float(np.sum((y - (np.log(kk) - q_of_k(kk) * x)) ** 2))
 
-        res = minimize_scalar(cost, bounds=(np.log(1e-4), np.log(0.9)), method="bounded", options={"xatol": 1e-6})
-        k = float(np.exp(res.x))
+        k = float(np.exp(golden_min(cost, np.log(1e-4), np.log(0.9))))
     return SFD(d, float(area_m2), n, frac, k, d_min, d_max)
 
 
@@ -118,12 +134,12 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
 def plot(sfd: SFD, out: Path) -> Path:
     """Write the log-log plot (cumulative number per m^2, cumulative fractional area
     with the fitted model) as PNG."""
-    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5), dpi=100)
+    fig = Figure(figsize=(11, 4.5), dpi=100)
+    FigureCanvasAgg(fig)
+    a1, a2 = fig.subplots(1, 2)
     d, n, f = sfd.curve(400)
     a1.loglog(d, n, ".-", ms=3)
     a1.set_xlabel("diameter D (m)")
@@ -140,5 +156,4 @@ def plot(sfd: SFD, out: Path) -> Path:
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
-    plt.close(fig)
     return out
