@@ -26,7 +26,7 @@ import numpy as np
 import xarray as xr
 
 from rockcat.camera import quaternion_matrix
-from rockcat.errors import InputError
+from rockcat.errors import MALFORMED, InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source
 from rockcat.scene import Scene, hash_files
 
@@ -255,20 +255,14 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
             yield ScanProblem(e.path, e.problem, "mer", "rover")
         except OSError as e:
             yield ScanProblem(str(img), f"cannot read: {e.strerror or e}", "mer", "rover")
-        except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError) as e:
+        except MALFORMED as e:
             yield ScanProblem(str(img), f"malformed label ({type(e).__name__}: {e})"[:500], "mer", "rover")
 
 
+@input_errors_only("product")
 def load(scene: Scene) -> xr.Dataset:
     """Load a MER scene: ``image_dn`` and, when paired, ``xyz``. Raises only
     :class:`InputError` (or OSError from the file system) for bad data."""
-    try:
-        return _load(scene)
-    except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError) as e:
-        raise InputError(scene.path(0), f"malformed product ({type(e).__name__}: {e})"[:500]) from None
-
-
-def _load(scene: Scene) -> xr.Dataset:
     root = Path(scene.root)
     img_path = scene.path(0)
     arr, meta = _load_array(img_path, root)

@@ -26,7 +26,7 @@ from typing import Iterable
 import numpy as np
 import xarray as xr
 
-from rockcat.errors import InputError
+from rockcat.errors import MALFORMED, InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source
 from rockcat.scene import Scene, hash_files
 
@@ -180,20 +180,14 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
             yield ScanProblem(e.path, e.problem, "tof", "tof")
         except OSError as e:
             yield ScanProblem(str(f), f"cannot read: {e.strerror or e}", "tof", "tof")
-        except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError) as e:
+        except MALFORMED as e:
             yield ScanProblem(str(f), f"malformed frame ({type(e).__name__}: {e})"[:500], "tof", "tof")
 
 
+@input_errors_only("frame")
 def load(scene: Scene) -> xr.Dataset:
     """Load a frame: valid points only, each with its index in the organized frame.
     Raises only :class:`InputError` (or OSError) for bad data."""
-    try:
-        return _load(scene)
-    except (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError) as e:
-        raise InputError(scene.path(0), f"malformed frame ({type(e).__name__}: {e})"[:500]) from None
-
-
-def _load(scene: Scene) -> xr.Dataset:
     path = scene.path(0)
     xyz, inten, width, height = _read_points(path)
     scale = 0.001 if scene.meta.get("units") == "mm" else 1.0

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
+from typing import Callable, TypeVar
+
+T = TypeVar("T")
+
+#: What parsing a hostile or broken file can raise besides InputError and OSError.
+MALFORMED = (ValueError, TypeError, KeyError, AttributeError, IndexError, OverflowError)
 
 
 class RockcatError(Exception):
@@ -33,3 +40,20 @@ class StageError(RockcatError):
 
 class CatalogLockedError(RockcatError):
     """Another run holds the catalogue lock; the message names the holder."""
+
+
+def input_errors_only(what: str) -> Callable[[Callable[..., T]], Callable[..., T]]:
+    """Decorate a source's ``load(scene)`` so that anything a malformed file makes the
+    parser raise becomes an :class:`InputError` naming the scene's primary file."""
+
+    def wrap(load: Callable[..., T]) -> Callable[..., T]:
+        @functools.wraps(load)
+        def guarded(scene, *args, **kwargs):
+            try:
+                return load(scene, *args, **kwargs)
+            except MALFORMED as e:
+                raise InputError(scene.path(0), f"malformed {what} ({type(e).__name__}: {e})"[:500]) from None
+
+        return guarded
+
+    return wrap
