@@ -30,6 +30,10 @@ def dask_client(workers: int | None = None, address: str | None = None) -> Itera
         finally:
             client.close()
         return
+    import logging
+
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core"):
+        logging.getLogger(name).setLevel(logging.WARNING)  # keep the user's terminal for the progress bar
     n = workers or default_workers()
     threads = max(1, (os.cpu_count() or 1) // n)
     env = {"NUMBA_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads), "OPENBLAS_NUM_THREADS": str(threads)}

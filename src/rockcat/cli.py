@@ -149,7 +149,7 @@ def cmd_demo(args) -> int:
     first = query(catalog, "SELECT min(scene_id) FROM scenes WHERE status = 'ok' GROUP BY source_kind "
                            "ORDER BY 1").column(0).to_pylist()
     for sid in first:
-        path = show_scene(catalog, sid, pics / f"{sid.replace(':', '_')}.png")
+        path = show_scene(catalog, sid, pics / f"{sid.replace(':', '_').replace('/', '_')}.png")
         con.print(f"picture: {path}")
     con.print(f"catalogue: {catalog}  (try: rockcat query --catalog {catalog} \"SELECT * FROM rocks LIMIT 5\")")
     return 0
