@@ -26,9 +26,10 @@ _SUB = 2  # grid cells per radius: candidates come from a (2 * _SUB + 1)^3 block
 
 
 @nb.njit(cache=True, nogil=True)
-def _score_one(i, sp, sn, r2, starts, nx, ny, nz, cx, cy, cz):
-    """Score of sorted point ``i``: one pass over the candidate cells collects the
-    neighbours (and their centroid), a second over the collected ones sums cosines."""
+def _score_one(i, sp, sn, r2s, starts, nx, ny, nz, cx, cy, cz, out):
+    """Scores of sorted point ``i`` for every squared radius in ``r2s`` (largest
+    first): one pass over the candidate cells of the largest radius collects the
+    neighbours and their squared distances; each radius then sums over its subset."""
     px, py, pz = sp[i, 0], sp[i, 1], sp[i, 2]
     total = 0
     for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
@@ -36,10 +37,9 @@ def _score_one(i, sp, sn, r2, starts, nx, ny, nz, cx, cy, cz):
             base = (x * ny + y) * nz
             total += starts[base + min(cz + _SUB + 1, nz)] - starts[base + max(cz - _SUB, 0)]
     buf = np.empty(total, np.int64)
+    dist2 = np.empty(total)
     cnt = 0
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
+    r2max = r2s[0]
     for x in range(max(cx - _SUB, 0), min(cx + _SUB + 1, nx)):
         for y in range(max(cy - _SUB, 0), min(cy + _SUB + 1, ny)):
             base = (x * ny + y) * nz
@@ -47,49 +47,87 @@ def _score_one(i, sp, sn, r2, starts, nx, ny, nz, cx, cy, cz):
                 ex = sp[k, 0] - px
                 ey = sp[k, 1] - py
                 ez = sp[k, 2] - pz
-                if ex * ex + ey * ey + ez * ez <= r2:
-                    sx += sp[k, 0]
-                    sy += sp[k, 1]
-                    sz += sp[k, 2]
+                d2 = ex * ex + ey * ey + ez * ez
+                if d2 <= r2max:
                     buf[cnt] = k
+                    dist2[cnt] = d2
                     cnt += 1
-    sx /= cnt
-    sy /= cnt
-    sz /= cnt
-    acc = 0.0
-    for m in range(cnt):
-        k = buf[m]
-        ox = sp[k, 0] - sx
-        oy = sp[k, 1] - sy
-        oz = sp[k, 2] - sz
-        norm = np.sqrt(ox * ox + oy * oy + oz * oz)
-        if norm > 1e-9:
-            acc += (sn[k, 0] * ox + sn[k, 1] * oy + sn[k, 2] * oz) / norm
-    return acc
+    for s in range(r2s.shape[0]):
+        r2 = r2s[s]
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        m = 0
+        for q in range(cnt):
+            if dist2[q] <= r2:
+                k = buf[q]
+                sx += sp[k, 0]
+                sy += sp[k, 1]
+                sz += sp[k, 2]
+                m += 1
+        sx /= m
+        sy /= m
+        sz /= m
+        acc = 0.0
+        for q in range(cnt):
+            if dist2[q] <= r2:
+                k = buf[q]
+                ox = sp[k, 0] - sx
+                oy = sp[k, 1] - sy
+                oz = sp[k, 2] - sz
+                norm = np.sqrt(ox * ox + oy * oy + oz * oz)
+                if norm > 1e-9:
+                    acc += (sn[k, 0] * ox + sn[k, 1] * oy + sn[k, 2] * oz) / norm
+        out[s, i] = acc
 
 
 @nb.njit(parallel=True, cache=True)
-def _score_grid(sp, sn, r, starts, dims, cells):
-    """Scores of points ``sp`` sorted by grid cell (z fastest); ``cells`` their cells."""
+def _score_grid(sp, sn, r2s, starts, dims, cells):
+    """Scores (radius x point) of points ``sp`` sorted by grid cell (z fastest)."""
     n = sp.shape[0]
-    out = np.empty(n)
-    r2 = r * r
+    out = np.empty((r2s.shape[0], n))
     nx, ny, nz = dims[0], dims[1], dims[2]
     for i in nb.prange(n):
-        out[i] = _score_one(i, sp, sn, r2, starts, nx, ny, nz, cells[i, 0], cells[i, 1], cells[i, 2])
+        _score_one(i, sp, sn, r2s, starts, nx, ny, nz, cells[i, 0], cells[i, 1], cells[i, 2], out)
     return out
 
 
-def oversize_score(points: np.ndarray, normals: np.ndarray, radius: float,
-                   tree: cKDTree | None = None) -> np.ndarray:
+def oversize_scores(points: np.ndarray, normals: np.ndarray, radii) -> np.ndarray:
+    """Return the oversize score (``oversize_score``) for several feature sizes at once,
+    shape (len(radii), n), in one scan of the largest neighbourhood."""
+    radii = np.asarray(sorted((float(r) for r in radii), reverse=True))
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    lo = pts.min(axis=0)
+    cell = np.floor((pts - lo) / (radii[0] / _SUB)).astype(np.int64)
+    dims = cell.max(axis=0) + 1
+    if int(np.prod(dims)) > 8_000_000:  # very sparse cloud: vectorised pairs instead
+        return np.stack([_score_pairs(points, normals, r) for r in radii])
+    lin = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
+    order = np.argsort(lin, kind="stable")
+    starts = np.searchsorted(lin[order], np.arange(int(np.prod(dims)) + 1))
+    sp = np.ascontiguousarray(pts[order])
+    sn = np.ascontiguousarray(np.asarray(normals, dtype=np.float64)[order])
+    scores = _score_grid(sp, sn, radii * radii, starts, dims, np.ascontiguousarray(cell[order]))
+    out = np.empty_like(scores)
+    out[:, order] = scores
+    return out
+
+
+def oversize_score(points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
     """Return the oversize score of every point for feature size ``radius`` (m).
 
     McKinnon & Marshall, Algorithm 1: the centroid c_i of the neighbours of p_i within
     ``radius``; the score is the sum over those neighbours of the cosine between the
     neighbour's normal n_j and its offset p_j - c_i. Convex bumps of about the feature
-    size score high at their top, planes about zero, bowls negative.
+    size score high at their top, planes about zero, bowls negative. Compiled over a
+    uniform grid of ``radius / 2`` cells (no pair list is built).
     """
-    i, j = pairs_within(points, radius, tree)
+    return oversize_scores(points, normals, [radius])[0]
+
+
+def _score_pairs(points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
+    """The same score by vectorised neighbour pairs (for very sparse clouds)."""
+    i, j = pairs_within(points, radius)
     n = len(points)
     cnt = np.bincount(i, minlength=n).astype(np.float64)
     cen = np.stack([np.bincount(i, weights=points[j, k], minlength=n) for k in range(3)], 1) / cnt[:, None]

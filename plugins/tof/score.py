@@ -13,10 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
-from scipy.spatial import cKDTree
 
 from rockcat.plugin import Stage
-from rockcat.plugins.tof.neighbours import oversize_score
+from rockcat.plugins.tof.neighbours import oversize_scores
 
 
 @dataclass(frozen=True)
@@ -29,9 +28,8 @@ class ScoreParams:
 def run(state: xr.Dataset, p: ScoreParams) -> xr.Dataset:
     pts = state["cxyz"].values.astype(np.float64)
     nrm = state["cnormal"].values.astype(np.float64)
-    tree = cKDTree(pts)
     sizes = sorted({float(s) for s in p.feature_sizes}, reverse=True)
-    scores = np.stack([oversize_score(pts, nrm, r, tree) for r in sizes])
+    scores = oversize_scores(pts, nrm, sizes)
     return state.assign(
         score=(("size", "coarse"), scores.astype(np.float32)),
         pile_score_std=(("size",), scores.std(axis=1)),

@@ -132,7 +132,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     tree = cKDTree(pts)
     i, j = pairs_within(pts, link, tree)
     graph = sparse.csr_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n))
-    small_scale = oversize_score(pts, nrm, p.boundary_size_m, tree)
+    small_scale = oversize_score(pts, nrm, p.boundary_size_m)
     height = pts @ up
     sizes, members, seeds = [], [], []
     for si, r in enumerate(state["size"].values):
