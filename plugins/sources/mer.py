@@ -26,8 +26,8 @@ import numpy as np
 import xarray as xr
 
 from rockcat.camera import quaternion_matrix
-from rockcat.errors import MALFORMED, InputError, input_errors_only
-from rockcat.plugin import ScanProblem, Source
+from rockcat.errors import InputError, input_errors_only
+from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.scene import Scene, hash_files
 
 #: MER product ID: sc, camera, sclk(9), type(3), site(2), drive(2), sequence(5), eye, filter, producer, version
@@ -223,40 +223,36 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
             continue
         table[key] = f
     for key, img in sorted(images.items(), key=lambda kv: str(kv[1])):
-        try:
-            data = _read_label(img)
-            meta = data.metadata
-            dfile, offset = _data_file(img, meta, root)
-            _image_layout(img, meta, dfile, offset)
-            info = label_meta(img, meta)
-            inputs = [img] + ([dfile] if dfile.resolve() != img.resolve() else [])
-            xyz = xyzs.get(key)
-            kind = "rover"
-            if xyz is not None:
-                xmeta = _read_label(xyz).metadata
-                xfile, xoff = _data_file(xyz, xmeta, root)
-                _image_layout(xyz, xmeta, xfile, xoff)
-                inputs += [xyz] + ([xfile] if xfile.resolve() != xyz.resolve() else [])
-                info["xyz_product_id"] = str(xmeta.get("PRODUCT_ID", xyz.stem)).strip('"')
-            else:
-                kind = "image"
-            rel = tuple(str(p.relative_to(root)) for p in inputs)
-            info["xyz_path"] = str(xyz.relative_to(root)) if xyz is not None else None
-            yield Scene(
-                scene_id=f"{info['mission']}:{info['product_id']}",
-                kind=kind,
-                source="mer",
-                root=str(root),
-                paths=rel,
-                input_hash=hash_files(inputs),
-                meta=info,
-            )
-        except InputError as e:
-            yield ScanProblem(e.path, e.problem, "mer", "rover")
-        except OSError as e:
-            yield ScanProblem(str(img), f"cannot read: {e.strerror or e}", "mer", "rover")
-        except MALFORMED as e:
-            yield ScanProblem(str(img), f"malformed label ({type(e).__name__}: {e})"[:500], "mer", "rover")
+        yield scan_guarded(img, "mer", "rover", "label", lambda img=img, xyz=xyzs.get(key): _scene(root, img, xyz))
+
+
+def _scene(root: Path, img: Path, xyz: Path | None) -> Scene:
+    """Build the scene of an FFL (and its XYZ product) from the labels alone."""
+    data = _read_label(img)
+    meta = data.metadata
+    dfile, offset = _data_file(img, meta, root)
+    _image_layout(img, meta, dfile, offset)
+    info = label_meta(img, meta)
+    inputs = [img] + ([dfile] if dfile.resolve() != img.resolve() else [])
+    kind = "rover"
+    if xyz is not None:
+        xmeta = _read_label(xyz).metadata
+        xfile, xoff = _data_file(xyz, xmeta, root)
+        _image_layout(xyz, xmeta, xfile, xoff)
+        inputs += [xyz] + ([xfile] if xfile.resolve() != xyz.resolve() else [])
+        info["xyz_product_id"] = str(xmeta.get("PRODUCT_ID", xyz.stem)).strip('"')
+    else:
+        kind = "image"
+    info["xyz_path"] = str(xyz.relative_to(root)) if xyz is not None else None
+    return Scene(
+        scene_id=f"{info['mission']}:{info['product_id']}",
+        kind=kind,
+        source="mer",
+        root=str(root),
+        paths=tuple(str(p.relative_to(root)) for p in inputs),
+        input_hash=hash_files(inputs),
+        meta=info,
+    )
 
 
 @input_errors_only("product")

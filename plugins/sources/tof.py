@@ -26,8 +26,8 @@ from typing import Iterable
 import numpy as np
 import xarray as xr
 
-from rockcat.errors import MALFORMED, InputError, input_errors_only
-from rockcat.plugin import ScanProblem, Source
+from rockcat.errors import InputError, input_errors_only
+from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.scene import Scene, hash_files
 
 MAX_POINTS = 20_000_000
@@ -157,31 +157,28 @@ def _when(info: dict, folder: Path) -> str | None:
 def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
     """Yield one scene per PCD/PLY frame under ``root`` (headers only)."""
     for f in files:
-        if f.suffix.lower() not in (".pcd", ".ply"):
-            continue
-        try:
-            if f.suffix.lower() == ".pcd":
-                read_pcd_header(f)
-            info = _capture_info(f.parent)
-            rel = f.relative_to(root)
-            site = str(info.get("site") or (f.parent.parent.name if f.parent.parent != root.parent else "tof"))
-            inputs = [f] + ([f.parent / "capture.json"] if (f.parent / "capture.json").is_file() else [])
-            pid = str(rel.with_suffix(""))
-            if pid.startswith("tof/"):
-                pid = pid[4:]
-            yield Scene(
-                scene_id=f"tof:{pid}", kind="tof", source="tof", root=str(root),
-                paths=tuple(str(p.relative_to(root)) for p in inputs), input_hash=hash_files(inputs),
-                meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
-                      "acquired_at": _when(info, f.parent), "units": info.get("units", "m"),
-                      "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up")},
-            )
-        except InputError as e:
-            yield ScanProblem(e.path, e.problem, "tof", "tof")
-        except OSError as e:
-            yield ScanProblem(str(f), f"cannot read: {e.strerror or e}", "tof", "tof")
-        except MALFORMED as e:
-            yield ScanProblem(str(f), f"malformed frame ({type(e).__name__}: {e})"[:500], "tof", "tof")
+        if f.suffix.lower() in (".pcd", ".ply"):
+            yield scan_guarded(f, "tof", "tof", "frame", lambda f=f: _scene(root, f))
+
+
+def _scene(root: Path, f: Path) -> Scene:
+    """Build the scene of one frame from its header and ``capture.json``."""
+    if f.suffix.lower() == ".pcd":
+        read_pcd_header(f)
+    info = _capture_info(f.parent)
+    rel = f.relative_to(root)
+    site = str(info.get("site") or (f.parent.parent.name if f.parent.parent != root.parent else "tof"))
+    inputs = [f] + ([f.parent / "capture.json"] if (f.parent / "capture.json").is_file() else [])
+    pid = str(rel.with_suffix(""))
+    if pid.startswith("tof/"):
+        pid = pid[4:]
+    return Scene(
+        scene_id=f"tof:{pid}", kind="tof", source="tof", root=str(root),
+        paths=tuple(str(p.relative_to(root)) for p in inputs), input_hash=hash_files(inputs),
+        meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
+              "acquired_at": _when(info, f.parent), "units": info.get("units", "m"),
+              "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up")},
+    )
 
 
 @input_errors_only("frame")

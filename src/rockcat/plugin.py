@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterable
 
 import xarray as xr
 
-from rockcat.errors import ConfigError
+from rockcat.errors import MALFORMED, ConfigError, InputError
 from rockcat.scene import Scene
 
 STAGE_GROUP = "rockcat.stages"
@@ -83,6 +83,20 @@ class ScanProblem:
     problem: str
     source: str = ""
     kind: str = "rover"
+
+
+def scan_guarded(path: Path, source: str, kind: str, what: str,
+                 build: Callable[[], Scene]) -> Scene | ScanProblem:
+    """Return ``build()``, or the :class:`ScanProblem` a bad file makes it raise (the
+    shared error handling of every source's scan: one bad file, one recorded problem)."""
+    try:
+        return build()
+    except InputError as e:
+        return ScanProblem(e.path, e.problem, source, kind)
+    except OSError as e:
+        return ScanProblem(str(path), f"cannot read: {e.strerror or e}", source, kind)
+    except MALFORMED as e:
+        return ScanProblem(str(path), f"malformed {what} ({type(e).__name__}: {e})"[:500], source, kind)
 
 
 def param_fields(params_type: type) -> list[tuple[str, type, Any, str]]:
