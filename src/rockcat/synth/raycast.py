@@ -120,9 +120,11 @@ def rock_normal(p, centre, ax, rot, facets, which):
 
 
 @nb.njit(parallel=True, cache=True)
-def cast_terrain(origin, dirs, waves, max_slope, t_max):
-    """Return hit distance per ray (inf = no hit within ``t_max``) by sphere tracing
-    with the terrain's Lipschitz bound ``max_slope``, refined by bisection."""
+def march(origin, dirs, height, args, max_slope, t_max, max_iter, min_step, step_growth):
+    """Return the hit distance of each ray on the surface Z = -height(x, y, args)
+    (inf: none within ``t_max``): sphere tracing with the surface's Lipschitz bound
+    ``max_slope`` (steps of at least ``min_step + step_growth * t``), refined by
+    bisection. ``height`` is any compiled function of (x, y, args)."""
     n = dirs.shape[0]
     out = np.full(n, np.inf)
     for i in nb.prange(n):
@@ -130,33 +132,57 @@ def cast_terrain(origin, dirs, waves, max_slope, t_max):
         rate = abs(dz) + max_slope * np.sqrt(dx * dx + dy * dy)
         t = 0.05
         prev = 0.0
-        for _ in range(4000):
-            x = origin[0] + t * dx
-            y = origin[1] + t * dy
-            z = origin[2] + t * dz
-            clear = -terrain_h(x, y, waves) - z  # >0: ray above the ground (Z down)
+        for _ in range(max_iter):
+            clear = -height(origin[0] + t * dx, origin[1] + t * dy, args) - (origin[2] + t * dz)  # > 0: above
             if clear <= 0:
                 lo, hi = prev, t
                 for _ in range(30):
                     mid = 0.5 * (lo + hi)
-                    zm = origin[2] + mid * dz
-                    if -terrain_h(origin[0] + mid * dx, origin[1] + mid * dy, waves) - zm <= 0:
+                    if -height(origin[0] + mid * dx, origin[1] + mid * dy, args) - (origin[2] + mid * dz) <= 0:
                         hi = mid
                     else:
                         lo = mid
                 out[i] = hi
                 break
             prev = t
-            t += max(clear / rate * 0.8, 0.002 + 0.0005 * t)
+            t += max(clear / rate * 0.8, min_step + step_growth * t)
             if t > t_max:
                 break
     return out
 
 
 @nb.njit(cache=True)
+def _waves_height(x, y, args):
+    return terrain_h(x, y, args[0])
+
+
+def cast_terrain(origin, dirs, waves, max_slope, t_max):
+    """Return hit distance per ray on the sinusoid terrain (inf = no hit within ``t_max``)."""
+    return march(origin, dirs, _waves_height, (waves,), max_slope, t_max, 4000, 0.002, 0.0005)
+
+
+@nb.njit(cache=True)
+def hit_solid(origin, d, centre, ax, rot, facets, nf, height, args):
+    """Return (t, which) of a ray entering a solid above the surface Z = -height(x, y,
+    args); (inf, -2) for a miss or an entry point buried under the ground."""
+    t0, t1, wh = ray_rock(origin, d, centre, ax, rot, facets, nf)
+    if wh == -2 or t1 <= 0:
+        return np.inf, -2
+    t = max(t0, 1e-6)
+    if origin[2] + t * d[2] > -height(origin[0] + t * d[0], origin[1] + t * d[1], args):
+        return np.inf, -2  # entry point buried: the ground is in front
+    return t, wh
+
+
 def cast_rocks(origin, dirs, shape, boxes, centres, axes, rots, facets, nfs, waves, depth, ids, which_out):
     """Depth-test every rock over its projected pixel box; update depth/ids in place.
     Returns per-rock counts of pixels the rock would cover alone (above ground)."""
+    return _cast_rocks(origin, dirs, shape, boxes, centres, axes, rots, facets, nfs, _waves_height, (waves,),
+                       depth, ids, which_out)
+
+
+@nb.njit(cache=True)
+def _cast_rocks(origin, dirs, shape, boxes, centres, axes, rots, facets, nfs, height, args, depth, ids, which_out):
     h, w = shape
     full = np.zeros(centres.shape[0], np.int64)
     for r in range(centres.shape[0]):
@@ -164,14 +190,8 @@ def cast_rocks(origin, dirs, shape, boxes, centres, axes, rots, facets, nfs, wav
         for row in range(max(r0, 0), min(r1, h)):
             for col in range(max(c0, 0), min(c1, w)):
                 i = row * w + col
-                t0, t1, wh = ray_rock(origin, dirs[i], centres[r], axes[r], rots[r], facets[r], nfs[r])
-                if wh == -2 or t1 <= 0:
-                    continue
-                t = max(t0, 1e-6)
-                x = origin[0] + t * dirs[i, 0]
-                y = origin[1] + t * dirs[i, 1]
-                z = origin[2] + t * dirs[i, 2]
-                if z > -terrain_h(x, y, waves):  # entry point buried: the ground is in front
+                t, wh = hit_solid(origin, dirs[i], centres[r], axes[r], rots[r], facets[r], nfs[r], height, args)
+                if wh == -2:
                     continue
                 full[r] += 1
                 if t < depth[i]:
