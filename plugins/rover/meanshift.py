@@ -14,12 +14,15 @@ Steps (Comaniciu & Meer 2002; EDISON's msImageProcessor):
    default for agreement with it) range distances count double where the estimate
    is above 80 - EDISON applies its LUV lightness rule to grey data too.
 2. **Connect.** 8-connected pixels whose filtered values differ by less than 1 grey
-   level form one region; its mode is the mean filtered value.
+   level form one region; its mode is its first pixel's filtered value (EDISON).
 3. **Transitive closure.** Adjacent regions whose modes differ by less than ``hr/2``
-   are fused. EDISON's loop stops after its first pass that fuses anything, so
-   ``fusion_passes`` defaults to 1; more passes fuse gradients further.
+   (``hr/4`` seen from a region whose mode is above 80, with ``bright_quirk``) are
+   fused; a fused region's mode is the pixel-count-weighted mean of its parts. EDISON
+   runs one pass, then repeats until a pass fuses something (at most 10 more), which
+   is two fusing passes: ``fusion_passes`` defaults to 2.
 4. **Prune.** Regions under ``min_region`` pixels are fused into the adjacent region
-   with the closest mode, repeatedly.
+   with the closest mode; repeated until none is left. All of 3-4 works on the
+   region-adjacency graph; the label image is rewritten once at the end.
 
 Returns labels ``0..n-1`` (int32) in raster order of first appearance.
 """
@@ -33,6 +36,57 @@ _EPS2 = 0.01  # squared shift (pixels and grey levels) below which a trajectory 
 _MAX_ITER = 100  # EDISON's LIMIT
 _BASIN = 0.5  # EDISON's TC_DIST_FACTOR: squared normalised range distance for the basin
 STRIP_ROWS = 32  # rows per parallel strip (fixed: results do not depend on the thread count)
+
+
+@nb.njit(cache=True, nogil=True)
+def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
+    """Sums of row, column, grey and count over the joint window at (yr, yc, yv).
+
+    The spatial disc is walked as one exact column interval per row, so the inner
+    loop only tests the range condition (branch-free; LLVM vectorises it).
+    """
+    h, w = img.shape
+    ir = int(yr + 0.5)
+    ic = int(yc + 0.5)
+    lo_r = max(ir - ihs, 0)
+    hi_r = min(ir + ihs, h - 1)
+    lo_c = max(ic - ihs, 0)
+    hi_c = min(ic + ihs, w - 1)
+    sr = 0.0
+    sc = 0.0
+    sv = 0.0
+    n = 0
+    for i in range(lo_r, hi_r + 1):
+        dr = i - yr
+        dr2 = dr * dr
+        if dr2 >= hs2:
+            continue
+        half = np.sqrt(hs2 - dr2)
+        jlo = max(int(np.ceil(yc - half)), lo_c)
+        while jlo <= hi_c and dr2 + (jlo - yc) * (jlo - yc) >= hs2:
+            jlo += 1
+        while jlo - 1 >= lo_c and dr2 + (jlo - 1 - yc) * (jlo - 1 - yc) < hs2:
+            jlo -= 1
+        jhi = min(int(np.floor(yc + half)), hi_c)
+        while jhi >= jlo and dr2 + (jhi - yc) * (jhi - yc) >= hs2:
+            jhi -= 1
+        while jhi + 1 <= hi_c and dr2 + (jhi + 1 - yc) * (jhi + 1 - yc) < hs2:
+            jhi += 1
+        rc = 0.0
+        rv = 0.0
+        rn = 0
+        for j in range(jlo, jhi + 1):
+            v = img[i, j]
+            d = v - yv
+            m = d * d < lim2
+            rn += m
+            rc += j if m else 0
+            rv += v if m else 0.0
+        n += rn
+        sr += i * rn
+        sc += rc
+        sv += rv
+    return sr, sc, sv, n
 
 
 @nb.njit(cache=True, nogil=True)
@@ -64,30 +118,7 @@ def _filter_rows(img, hs, hr, r0, r1, speedup, bright, modes, done, visited):
                             done[ir, ic] = 2  # claimed: takes this trajectory's mode
                 # range window: EDISON doubles range distances above 80 (bright quirk)
                 lim2 = hr2 * 0.25 if (bright and yv > 80.0) else hr2
-                lo_r = max(ir - ihs, 0)
-                hi_r = min(ir + ihs, h - 1)
-                lo_c = max(ic - ihs, 0)
-                hi_c = min(ic + ihs, w - 1)
-                sr = 0.0
-                sc = 0.0
-                sv = 0.0
-                n = 0
-                for i in range(lo_r, hi_r + 1):
-                    dr = i - yr
-                    dr2 = dr * dr
-                    if dr2 >= hs2:
-                        continue
-                    for j in range(lo_c, hi_c + 1):
-                        dc = j - yc
-                        if dr2 + dc * dc >= hs2:
-                            continue
-                        v = float(img[i, j])
-                        if (v - yv) * (v - yv) >= lim2:
-                            continue
-                        sr += i
-                        sc += j
-                        sv += v
-                        n += 1
+                sr, sc, sv, n = _window_sums(img, yr, yc, yv, hs2, lim2, ihs)
                 if n == 0:
                     break
                 nr = sr / n
@@ -121,21 +152,29 @@ def _filter(img, hs, hr, speedup, bright, nstrips):
 
 @nb.njit(cache=True)
 def _connect(modes, tol):
-    """8-connected fill of pixels whose filtered values differ by < tol."""
+    """8-connected fill of pixels whose filtered values differ by < tol.
+
+    Returns labels (raster order of each region's first pixel), the region count, each
+    region's mode (its first pixel's filtered value, as EDISON's Connect) and pixel counts.
+    """
     h, w = modes.shape
     labels = -np.ones((h, w), np.int32)
     stack = np.empty(h * w, np.int64)
+    seed = np.empty(h * w, np.float64)
+    counts = np.zeros(h * w, np.int64)
     n = 0
     for r0 in range(h):
         for c0 in range(w):
             if labels[r0, c0] >= 0:
                 continue
             labels[r0, c0] = n
+            seed[n] = modes[r0, c0]
             top = 0
             stack[0] = r0 * w + c0
             while top >= 0:
                 p = stack[top]
                 top -= 1
+                counts[n] += 1
                 r = p // w
                 c = p % w
                 v = modes[r, c]
@@ -150,7 +189,7 @@ def _connect(modes, tol):
                             top += 1
                             stack[top] = rr * w + cc
             n += 1
-    return labels, n
+    return labels, n, seed[:n].copy(), counts[:n].copy()
 
 
 @nb.njit(cache=True)
@@ -162,8 +201,22 @@ def _find(parent, i):
 
 
 @nb.njit(cache=True)
+def _union(parent, i, j):
+    """Join the sets of i and j, the smaller root becoming the parent (EDISON); 1 if joined."""
+    ri = _find(parent, i)
+    rj = _find(parent, j)
+    if ri == rj:
+        return 0
+    if ri < rj:
+        parent[rj] = ri
+    else:
+        parent[ri] = rj
+    return 1
+
+
+@nb.njit(cache=True)
 def _edges(labels):
-    """Unique region-adjacency pairs (4-neighbourhood, as EDISON's BuildRAM)."""
+    """Region-adjacency pairs (4-neighbourhood, as EDISON's BuildRAM), with repeats."""
     h, w = labels.shape
     a = np.empty(2 * h * w, np.int64)
     b = np.empty(2 * h * w, np.int64)
@@ -182,48 +235,60 @@ def _edges(labels):
     return a[:k], b[:k]
 
 
-def _unique_edges(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a, b = _edges(labels)
-    if a.size == 0:
-        return a, b
-    key = np.unique(a * (int(labels.max()) + 1) + b)
-    n = int(labels.max()) + 1
-    return key // n, key % n
-
-
-def _relabel(labels: np.ndarray, parent: np.ndarray) -> tuple[np.ndarray, int]:
-    roots = _roots(parent)
-    _, inverse = np.unique(roots, return_inverse=True)
-    new = inverse.astype(np.int32)[labels]
-    return new, int(inverse.max()) + 1 if inverse.size else 0
+@nb.njit(cache=True)
+def _unique_pairs(a, b, n):
+    """Unique (low, high) region pairs with low != high, grouped by low (O(pairs))."""
+    start = np.zeros(n + 1, np.int64)
+    for k in range(a.size):
+        if a[k] != b[k]:
+            start[min(a[k], b[k]) + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    his = np.empty(start[n], np.int64)
+    for k in range(a.size):
+        if a[k] != b[k]:
+            lo = min(a[k], b[k])
+            his[fill[lo]] = max(a[k], b[k])
+            fill[lo] += 1
+    mark = -np.ones(n, np.int64)
+    out_a = np.empty(his.size, np.int64)
+    out_b = np.empty(his.size, np.int64)
+    m = 0
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            j = his[k]
+            if mark[j] != i:
+                mark[j] = i
+                out_a[m] = i
+                out_b[m] = j
+                m += 1
+    return out_a[:m], out_b[:m]
 
 
 @nb.njit(cache=True)
-def _roots(parent):
-    out = np.empty_like(parent)
-    for i in range(parent.size):
-        out[i] = _find(parent, i)
-    return out
+def _closure_pass(a, b, modes, hr, bright, parent):
+    """EDISON's TransitiveClosure test: join neighbours whose modes differ by < hr/2.
 
-
-@nb.njit(cache=True)
-def _fuse_close(a, b, modes, thresh, parent):
+    EDISON's InWindow quarters the squared distance test of a region whose mode is
+    above 80 (its LUV lightness rule, applied to grey data too); a pair joins when the
+    test passes from either side. Returns the number of joins.
+    """
     merged = 0
     for k in range(a.size):
-        if abs(modes[a[k]] - modes[b[k]]) < thresh:
-            ra = _find(parent, a[k])
-            rb = _find(parent, b[k])
-            if ra != rb:
-                if ra < rb:
-                    parent[rb] = ra
-                else:
-                    parent[ra] = rb
-                merged += 1
+        i = a[k]
+        j = b[k]
+        d = abs(modes[i] - modes[j])
+        ti = 0.25 * hr if (bright and modes[i] > 80.0) else 0.5 * hr
+        tj = 0.25 * hr if (bright and modes[j] > 80.0) else 0.5 * hr
+        if d < ti or d < tj:
+            merged += _union(parent, i, j)
     return merged
 
 
 @nb.njit(cache=True)
 def _prune_pass(a, b, modes, counts, min_region, parent):
+    """Join every region under min_region pixels to its closest-mode neighbour."""
     n = counts.size
     best = -np.ones(n, np.int64)
     bestd = np.full(n, np.inf)
@@ -240,21 +305,40 @@ def _prune_pass(a, b, modes, counts, min_region, parent):
     merged = 0
     for i in range(n):
         if best[i] >= 0:
-            ra = _find(parent, i)
-            rb = _find(parent, best[i])
-            if ra != rb:
-                if ra < rb:
-                    parent[rb] = ra
-                else:
-                    parent[ra] = rb
-                merged += 1
+            merged += _union(parent, i, best[i])
     return merged
 
 
-def _region_modes(labels: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    counts = np.bincount(labels.ravel(), minlength=n).astype(np.int64)
-    sums = np.bincount(labels.ravel(), weights=values.ravel().astype(np.float64), minlength=n)
-    return sums / np.maximum(counts, 1), counts
+@nb.njit(cache=True)
+def _collapse(parent, modes, counts, a, b):
+    """Apply a pass's joins at region level with EDISON's count-weighted mode update.
+
+    Returns (old region -> new region map, modes, counts, adjacency a, b); new regions
+    are numbered in the order of their smallest old member (the root), as EDISON does.
+    """
+    n = parent.size
+    inv = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        r = _find(parent, i)
+        if r == i:
+            inv[i] = m
+            m += 1
+        else:
+            inv[i] = inv[r]  # r < i: already numbered
+    new_counts = np.zeros(m, np.int64)
+    sums = np.zeros(m, np.float64)
+    for i in range(n):
+        new_counts[inv[i]] += counts[i]
+        sums[inv[i]] += counts[i] * modes[i]
+    new_modes = sums / new_counts
+    a2 = np.empty(a.size, np.int64)
+    b2 = np.empty(b.size, np.int64)
+    for k in range(a.size):
+        a2[k] = inv[a[k]]
+        b2[k] = inv[b[k]]
+    a2, b2 = _unique_pairs(a2, b2, m)
+    return inv, new_modes, new_counts, a2, b2
 
 
 def mean_shift_filter(img8: np.ndarray, spatial_radius: float = 7.0, range_radius: float = 6.5,
@@ -272,30 +356,29 @@ def mean_shift_filter(img8: np.ndarray, spatial_radius: float = 7.0, range_radiu
 
 def segment(img8: np.ndarray, spatial_radius: float = 7.0, range_radius: float = 6.5,
             min_region: int = 50, speedup: bool = True, bright_quirk: bool = True,
-            fusion_passes: int = 1) -> np.ndarray:
+            fusion_passes: int = 2) -> np.ndarray:
     """Segment a grey image; return int32 labels ``0..n-1`` (see the module docstring)."""
     if img8.ndim != 2 or img8.size == 0:
         raise ValueError(f"mean shift needs a non-empty 2-D image, got shape {img8.shape}")
     filtered = mean_shift_filter(img8, spatial_radius, range_radius, speedup, bright_quirk)
-    labels, n = _connect(filtered, 1.0)
+    labels, n, modes, counts = _connect(filtered, 1.0)
+    a, b = _edges(labels)
+    a, b = _unique_pairs(a, b, n)
+    region = np.arange(n, dtype=np.int64)  # connected region -> current region
     for _ in range(fusion_passes):
-        modes, _ = _region_modes(labels, filtered, n)
-        a, b = _unique_edges(labels)
-        parent = np.arange(n, dtype=np.int64)
-        if _fuse_close(a, b, modes, 0.5 * range_radius, parent) == 0:
+        parent = np.arange(modes.size, dtype=np.int64)
+        if _closure_pass(a, b, modes, float(range_radius), bool(bright_quirk), parent) == 0:
             break
-        labels, n = _relabel(labels, parent)
+        inv, modes, counts, a, b = _collapse(parent, modes, counts, a, b)
+        region = inv[region]
     # prune small regions into the closest-mode neighbour until none is left
-    for _ in range(100):
-        modes, counts = _region_modes(labels, filtered, n)
-        if n <= 1 or counts.min() >= min_region:
-            break
-        a, b = _unique_edges(labels)
-        parent = np.arange(n, dtype=np.int64)
+    while modes.size > 1 and counts.min() < min_region and a.size:
+        parent = np.arange(modes.size, dtype=np.int64)
         if _prune_pass(a, b, modes, counts, int(min_region), parent) == 0:
             break
-        labels, n = _relabel(labels, parent)
-    return _raster_order(labels)
+        inv, modes, counts, a, b = _collapse(parent, modes, counts, a, b)
+        region = inv[region]
+    return _raster_order(region.astype(np.int32)[labels])
 
 
 def _raster_order(labels: np.ndarray) -> np.ndarray:

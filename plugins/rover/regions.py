@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage as ndi
 
-from rockcat.plugins.rover.meanshift import _unique_edges
+from rockcat.plugins.rover.meanshift import _edges, _unique_pairs
 
 
 def region_stats(labels: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -21,8 +21,13 @@ def region_stats(labels: np.ndarray, values: np.ndarray, n: int) -> tuple[np.nda
 
 
 def adjacency(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return unique adjacent label pairs (a < b), 4-neighbourhood."""
-    return _unique_edges(np.ascontiguousarray(labels, dtype=np.int32))
+    """Return unique adjacent label pairs (a < b), 4-neighbourhood, sorted by (a, b)."""
+    lab = np.ascontiguousarray(labels, dtype=np.int32)
+    if lab.size == 0:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    a, b = _unique_pairs(*_edges(lab), int(lab.max()) + 1)
+    order = np.lexsort((b, a))
+    return a[order], b[order]
 
 
 def local_std(img: np.ndarray, size: int = 5) -> np.ndarray:

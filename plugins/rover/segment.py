@@ -28,7 +28,7 @@ class SegmentParams:
     bits: int = field(default=12, metadata={"help": "significant bits of the raw DN (linear scaling)"})
     speedup: bool = field(default=True, metadata={"help": "EDISON's high speed-up (basin of attraction)"})
     bright_quirk: bool = field(default=True, metadata={"help": "EDISON: range distances doubled above 80"})
-    fusion_passes: int = field(default=1, metadata={"help": "transitive-closure passes (EDISON: 1)"})
+    fusion_passes: int = field(default=2, metadata={"help": "fusing transitive-closure passes (EDISON: 2)"})
 
 
 def to_8bit(dn: np.ndarray, params: SegmentParams) -> np.ndarray:
