@@ -38,7 +38,7 @@ def _scene(boxes, x0=4.0, noise=0.0, seed=0):
     return state
 
 
-PAPER = planefit.PlaneFitParams(sweep_windows_px=())  # object-driven fits only, as in the paper
+PAPER = planefit.PlaneFitParams(ground_window_m=0)  # object-driven fits only, as in the paper
 
 
 def test_box_on_tilted_plane_is_found_with_its_height():
@@ -67,7 +67,7 @@ def test_refits_under_the_plane_ignore_the_rock():
     assert abs(a0 - -0.1) > 0.01 or abs(b0 - -0.05) > 0.01
 
 
-def test_sweep_finds_a_rock_that_is_no_object():
+def test_scene_ground_model_finds_a_rock_that_is_no_object():
     state = _scene([(80, 120, 80, 120, 0.15)])
     state["pf_objects"] = (("y", "x"), np.zeros((200, 200), np.int32))  # mean shift missed it
     assert planefit.run(state, PAPER)["large_cand"].values.max() == 0

@@ -37,17 +37,20 @@ Beyond the paper, each documented and switchable:
   watershed of the heights from its significant peaks (h-maxima with the detection
   threshold as prominence), so a saddle deeper than the threshold separates rocks
   while one rock's noisy top stays whole.
-* ``sweep_windows_px`` — the same local-plane test also runs on overlapping square
-  tiles (each size, half-overlapping) over the valid XYZ, so that rocks mean shift
-  merged into the background — which the paper's object-driven fits never examine —
-  are found too. A component must lie inside its tile (not touch its border), so
-  every rock up to half a tile is judged in a tile that contains it.
+* ``ground_window_m`` — the same test also runs against a metric ground model of the
+  whole scene (``terrain.ground_model``: local planes fitted with the same refits on
+  a grid of ``ground_window_m`` squares in X-Y, blended between nodes), with the
+  scene's own range-dependent noise, so that rocks mean shift merged into the
+  background, or that fill their own rectangle, are found too. A component there is
+  dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
+  ridge, not a rock).
 
 Scenes without XYZ pass through unchanged.
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -73,8 +76,10 @@ class PlaneFitParams:
     max_overlap: float = field(default=0.3, metadata={"help": "a component overlapping kept ones more is a duplicate"})
     corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
-    sweep_windows_px: tuple[int, ...] = field(default=(96, 256), metadata={"help": "background sweep tile sizes (px); () off"})
-    sweep_stride: int = field(default=2, metadata={"help": "pixel stride of the sweep's plane-fit samples"})
+    ground_window_m: float = field(default=2.0, metadata={"help": "scene ground model: window side (m); 0 off"})
+    ground_step_m: float = field(default=0.5, metadata={"help": "scene ground model: node spacing (m)"})
+    ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
+    max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
 
 
@@ -112,7 +117,7 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
     ``thresh`` grown into pixels above ``low`` (the rock's base, under the seed
     threshold), unless growing reaches the rectangle's border or more than triples the
     component — then the seed component alone; touching rocks split (``split_touching``)."""
-    above = (h > thresh) & ~excluded
+    above = (h > thresh) & ~excluded  # thresholds: scalars or per-pixel arrays
     lab, n = ndi.label(above, structure=np.ones((3, 3)))
     if n == 0:
         return
@@ -128,7 +133,8 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
         if low_sizes[gid] <= 3 * sizes[c] and not _touches(low_boxes[gid - 1], big, shape):
             sl = low_boxes[gid - 1]
             comp = low_lab[sl] == gid
-        parts = split_touching(comp, h[sl], thresh, p.min_component_px) if p.split_touching else [comp]
+        prominence = float(np.median(thresh[sl][comp])) if np.ndim(thresh) else thresh
+        parts = split_touching(comp, h[sl], prominence, p.min_component_px) if p.split_touching else [comp]
         for part in parts:
             rr, cc = np.nonzero(part)
             yield rr + sl[0].start, cc + sl[1].start
@@ -171,30 +177,28 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
                 yield big, rr, cc, h
 
 
-def _sweep(xyz, excluded, shape, p):
-    """Yield (rectangle, rows, cols, heights) of rock components found on sweep tiles."""
-    valid = np.isfinite(xyz[..., 2])
-    for size in p.sweep_windows_px:
-        step = max(size // 2, 1)
-        for r0 in range(0, max(shape[0] - step, 1), step):
-            for c0 in range(0, max(shape[1] - step, 1), step):
-                big = (slice(r0, min(r0 + size, shape[0])), slice(c0, min(c0 + size, shape[1])))
-                if valid[big].mean() < 0.3 or excluded[big].all():
-                    continue
-                sub = xyz[big]
-                thin = sub[:: p.sweep_stride, :: p.sweep_stride]
-                coef = fit_ground(thin.reshape(-1, 3), p.refits, p.min_points)
-                if coef is None:
-                    continue
-                coef = recentre(coef, thin)
-                sigma = ground_noise(height_above(thin, coef))
-                thresh = max(p.min_height_m, p.noise_sigmas * sigma)
-                h = height_above(sub, coef)
-                if not (h > thresh).any():
-                    continue
-                low = max(0.5 * p.min_height_m, p.low_sigmas * sigma)
-                for rr, cc in _hysteresis(h, thresh, low, excluded[big], big, shape, p):
-                    yield big, rr, cc, h
+def _scene_ground(xyz, excluded, camera_c, shape, p):
+    """Yield (rectangle, rows, cols, heights) of rock components above the scene's
+    metric ground model (the whole image is the rectangle)."""
+    from rockcat.plugins.rover.terrain import ground_model
+
+    gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
+                      p.refits, min_cells=p.min_points)
+    h = gm.height_m
+    ok = np.isfinite(h)
+    if not ok.any():
+        return
+    noise = np.nan_to_num(gm.noise_m, nan=0.0)
+    thresh = np.maximum(p.min_height_m, p.noise_sigmas * noise)
+    low = np.maximum(0.5 * p.min_height_m, p.low_sigmas * noise)
+    hz = np.where(ok, h, -np.inf)
+    full = (slice(0, shape[0]), slice(0, shape[1]))
+    for rr, cc in _hysteresis(hz, thresh, low, excluded | ~ok, full, shape, p):
+        pts = xyz[rr, cc]
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) and np.ptp(pts[:, :2], axis=0).max() > p.max_rock_m:
+            continue
+        yield full, rr, cc, h
 
 
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
@@ -217,8 +221,11 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     resolvable = np.zeros(shape, bool)
     cands = []
     fitted = {}
-    for big, rr, cc, h in list(_components(xyz, objs, excluded, shape, p, zmap, resolvable)) + list(
-            _sweep(xyz, excluded, shape, p)):
+    found = list(_components(xyz, objs, excluded, shape, p, zmap, resolvable))
+    if p.ground_window_m > 0:
+        camera_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+        found += list(_scene_ground(xyz, excluded, camera_c, shape, p))
+    for big, rr, cc, h in found:
         key = (big[0].start, big[0].stop, big[1].start, big[1].stop)
         if key not in fitted:  # keep the highest estimate where rectangles overlap
             fitted[key] = True
@@ -255,7 +262,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.6",
+    version="1.7",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

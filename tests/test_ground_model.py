@@ -1,0 +1,50 @@
+"""The scene's metric ground model (rockcat.plugins.rover.terrain), known answers."""
+
+import numpy as np
+
+from rockcat.plugins.rover.terrain import _half_sample_mode, ground_model
+
+
+def test_half_sample_mode_finds_the_ground_under_a_majority_of_rocks():
+    rng = np.random.default_rng(0)
+    ground = rng.normal(0.0, 0.005, 4000)
+    rocks = rng.uniform(0.03, 0.3, 6000)  # 60 % of the values are rock tops
+    x = np.concatenate([ground, rocks])
+    assert abs(_half_sample_mode(x)) < 0.003
+    assert np.median(x) > 0.03  # a median would sit on the rocks
+
+
+def _field(cover: float, noise: float, seed: int = 0):
+    """A 6 m x 6 m tilted ground (Z down) seen as a 600 x 600 XYZ grid, with square
+    rocks 0.1-0.3 m high covering about ``cover`` of it."""
+    rng = np.random.default_rng(seed)
+    n = 600
+    rows, cols = np.mgrid[0:n, 0:n]
+    x = 2.0 + 6.0 * rows / n
+    y = -3.0 + 6.0 * cols / n
+    z = -(0.15 * x - 0.08 * y)
+    rock = np.zeros((n, n), bool)
+    lift = np.zeros((n, n))
+    while rock.mean() < cover:
+        r, c, s = rng.integers(0, n - 40), rng.integers(0, n - 40), rng.integers(15, 40)
+        rock[r:r + s, c:c + s] = True
+        lift[r:r + s, c:c + s] = rng.uniform(0.1, 0.3)
+    z = z - lift + rng.normal(0, noise, z.shape)
+    return np.stack([x, y, z], -1).astype(np.float32), rock, lift
+
+
+def test_ground_and_noise_under_a_dense_rock_field():
+    xyz, rock, lift = _field(cover=0.55, noise=0.004)
+    gm = ground_model(xyz, np.ones(rock.shape, bool), np.array([0.0, 0.0, -1.5]))
+    norm = np.sqrt(1 + 0.15**2 + 0.08**2)
+    ground = gm.height_m[~rock]
+    assert abs(np.nanmedian(ground)) < 0.004  # the datum is the ground, not the rocks
+    tops = gm.height_m[rock] - lift[rock] / norm
+    assert abs(np.nanmedian(tops)) < 0.006  # rock heights above the right ground
+    assert 0.003 < np.nanmedian(gm.noise_m) < 0.006  # the injected 4 mm, not the rocks' spread
+
+
+def test_no_points_no_model():
+    xyz = np.full((20, 20, 3), np.nan, np.float32)
+    gm = ground_model(xyz, np.ones((20, 20), bool), np.zeros(3))
+    assert np.isnan(gm.height_m).all() and np.isnan(gm.noise_m).all()
