@@ -43,7 +43,7 @@ Beyond the paper, each documented and switchable:
   scene's own range-dependent noise, so that rocks mean shift merged into the
   background, or that fill their own rectangle, are found too. A component there is
   dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
-  ridge, not a rock).
+  ridge) or when its mean rise is under ``min_aspect`` times its width (a swell).
 
 Scenes without XYZ pass through unchanged.
 """
@@ -76,8 +76,8 @@ class PlaneFitParams:
     max_overlap: float = field(default=0.3, metadata={"help": "a component overlapping kept ones more is a duplicate"})
     corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
-    ground_window_m: float = field(default=2.0, metadata={"help": "scene ground model: window side (m); 0 off"})
-    ground_step_m: float = field(default=0.5, metadata={"help": "scene ground model: node spacing (m)"})
+    ground_window_m: float = field(default=1.0, metadata={"help": "scene ground model: window side (m); 0 off"})
+    ground_step_m: float = field(default=0.25, metadata={"help": "scene ground model: node spacing (m)"})
     ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
     max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
@@ -101,6 +101,15 @@ def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: i
     lab = watershed(-sub, markers, mask=comp)
     parts = [lab == k for k in range(1, n + 1) if (lab == k).sum() >= min_px]
     return parts or [comp]
+
+
+def _extent(pts: np.ndarray) -> float:
+    """Horizontal extent (m) of points: the larger of their X and Y 2-98 % ranges (the
+    range data at a rock's outline holds mixed pixels far behind or in front of it)."""
+    if len(pts) < 2:
+        return 0.0
+    lo, hi = np.percentile(pts[:, :2], [2, 98], axis=0)
+    return float((hi - lo).max())
 
 
 def _touches(sl: tuple[slice, slice], big: tuple[slice, slice], shape: tuple[int, int]) -> bool:
@@ -164,7 +173,7 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
             se = max(sigma, 1e-3) / np.sqrt(max(oh.size / p.corr_px, 1.0))
             pts = xyz[sl][own_full]
             pts = pts[np.isfinite(pts).all(axis=1)]
-            span = np.ptp(pts[:, :2], axis=0).max() if len(pts) else 0.0
+            span = _extent(pts)
             rise = float(np.mean(oh) - np.median(ring))
             # a rock is a compact protrusion: its mean rise is a fair part of its width
             z = rise / se if rise >= p.min_aspect * span else min(rise / se, 0.0)
@@ -196,8 +205,9 @@ def _scene_ground(xyz, excluded, camera_c, shape, p):
     for rr, cc in _hysteresis(hz, thresh, low, excluded | ~ok, full, shape, p):
         pts = xyz[rr, cc]
         pts = pts[np.isfinite(pts).all(axis=1)]
-        if len(pts) and np.ptp(pts[:, :2], axis=0).max() > p.max_rock_m:
-            continue
+        span = _extent(pts)
+        if span > p.max_rock_m or float(np.mean(h[rr, cc])) < p.min_aspect * span:
+            continue  # a ridge or a terrain swell, not a compact protrusion
         yield full, rr, cc, h
 
 

@@ -279,8 +279,8 @@ def _noise_by_range(height: np.ndarray, rng: np.ndarray, bin_m: float, min_px: i
     return noise
 
 
-def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_m: float = 2.0,
-                 step_m: float = 0.5, cell_m: float = 0.05, refits: int = 3, min_cells: int = 30,
+def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_m: float = 1.0,
+                 step_m: float = 0.25, cell_m: float = 0.05, refits: int = 3, min_cells: int = 30,
                  noise_bin_m: float = 1.0) -> GroundModel:
     """Model the ground under every pixel of ``use`` (see the module docstring).
 
