@@ -6,45 +6,85 @@ larger Z than the plane at its (X, Y); a rock's points lie *above* it (smaller Z
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 
 def fit_ground(xyz: np.ndarray, refits: int = 3, min_points: int = 10) -> np.ndarray | None:
     """Fit Z = A X + B Y + C to points (n, 3) in metres, then refit ``refits`` times on
     the points under the plane only. Returns (A, B, C) or None if too few points."""
-    pts = xyz[np.isfinite(xyz).all(axis=1)]
-    if len(pts) < min_points:
-        return None
-    use = pts
-    coef = None
-    for _ in range(refits + 1):
-        if len(use) < 3:
-            break
-        sol = _lsq_plane(use)
-        if sol is None:
-            break
-        coef = sol
-        below = pts[:, 2] >= pts[:, 0] * sol[0] + pts[:, 1] * sol[1] + sol[2]  # Z down: under the plane
-        if below.sum() < min_points:
-            break
-        use = pts[below]
-    return coef
+    pts = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    ok, a, b, c = _fit_ground(pts[:, 0].copy(), pts[:, 1].copy(), pts[:, 2].copy(), int(refits), int(min_points))
+    return np.array([a, b, c]) if ok else None
 
 
-def _lsq_plane(pts: np.ndarray) -> np.ndarray | None:
-    """Least squares Z = A X + B Y + C by the 3 x 3 normal equations, centred for
-    conditioning. Plain NumPy reductions: the result does not depend on BLAS threads."""
-    x, y, z = pts[:, 0].astype(np.float64), pts[:, 1].astype(np.float64), pts[:, 2].astype(np.float64)
-    mx, my, mz = x.mean(), y.mean(), z.mean()
-    dx, dy, dz = x - mx, y - my, z - mz
-    sxx, sxy, syy = float(np.dot(dx, dx)), float(np.dot(dx, dy)), float(np.dot(dy, dy))
-    sxz, syz = float(np.dot(dx, dz)), float(np.dot(dy, dz))
+@nb.njit(cache=True)
+def _fit_ground(x, y, z, refits, min_points):
+    keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+    px = x[keep]
+    py = y[keep]
+    pz = z[keep]
+    n = px.size
+    if n < min_points:
+        return False, 0.0, 0.0, 0.0
+    ok, a, b, c = plane_lsq(px, py, pz, n)
+    if not ok:
+        return False, 0.0, 0.0, 0.0
+    qx = np.empty(n)
+    qy = np.empty(n)
+    qz = np.empty(n)
+    for _ in range(refits):
+        m = 0
+        for k in range(n):
+            if pz[k] >= a * px[k] + b * py[k] + c:  # Z down: under the plane
+                qx[m] = px[k]
+                qy[m] = py[k]
+                qz[m] = pz[k]
+                m += 1
+        if m < min_points or m < 3:
+            break
+        ok2, a2, b2, c2 = plane_lsq(qx, qy, qz, m)
+        if not ok2:
+            break
+        a, b, c = a2, b2, c2
+    return True, a, b, c
+
+
+@nb.njit(cache=True)
+def plane_lsq(px, py, pz, m):
+    """Least squares Z = A X + B Y + C over the first ``m`` points by the centred 3 x 3
+    normal equations; returns (ok, A, B, C). Serial sums: results do not depend on
+    thread counts."""
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    for k in range(m):
+        mx += px[k]
+        my += py[k]
+        mz += pz[k]
+    mx /= m
+    my /= m
+    mz /= m
+    sxx = 0.0
+    sxy = 0.0
+    syy = 0.0
+    sxz = 0.0
+    syz = 0.0
+    for k in range(m):
+        dx = px[k] - mx
+        dy = py[k] - my
+        dz = pz[k] - mz
+        sxx += dx * dx
+        sxy += dx * dy
+        syy += dy * dy
+        sxz += dx * dz
+        syz += dy * dz
     det = sxx * syy - sxy * sxy
     if det <= 1e-12 * max(sxx * syy, 1e-300):
-        return None
+        return False, 0.0, 0.0, 0.0
     a = (sxz * syy - syz * sxy) / det
     b = (syz * sxx - sxz * sxy) / det
-    return np.array([a, b, mz - a * mx - b * my])
+    return True, a, b, mz - a * mx - b * my
 
 
 def recentre(coef: np.ndarray, xyz: np.ndarray) -> np.ndarray:

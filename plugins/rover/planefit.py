@@ -53,6 +53,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 import xarray as xr
 from scipy import ndimage as ndi
@@ -108,8 +109,17 @@ def _extent(pts: np.ndarray) -> float:
     range data at a rock's outline holds mixed pixels far behind or in front of it)."""
     if len(pts) < 2:
         return 0.0
-    lo, hi = np.percentile(pts[:, :2], [2, 98], axis=0)
-    return float((hi - lo).max())
+    return float(_extent_nb(np.ascontiguousarray(pts[:, 0], np.float64), np.ascontiguousarray(pts[:, 1], np.float64)))
+
+
+@nb.njit(cache=True)
+def _extent_nb(x, y):
+    n = x.size
+    lo = int(0.02 * (n - 1) + 0.5)
+    hi = int(0.98 * (n - 1) + 0.5)
+    xs = np.sort(x)
+    ys = np.sort(y)
+    return max(xs[hi] - xs[lo], ys[hi] - ys[lo])
 
 
 def _touches(sl: tuple[slice, slice], big: tuple[slice, slice], shape: tuple[int, int]) -> bool:

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from rockcat.plugins.rover.ground import plane_lsq
+
 
 @dataclass(frozen=True)
 class GroundModel:
@@ -70,42 +72,6 @@ def _cells(xyz, use, x0, y0, cell, nx, ny):
                 sy[i, j] /= cnt[i, j]
                 sz[i, j] /= cnt[i, j]
     return sx, sy, sz, cnt
-
-
-@nb.njit(cache=True)
-def _plane(px, py, pz, m):
-    """Least squares Z = A X + B Y + C over the first m points (centred normal
-    equations); returns (ok, A, B, C)."""
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for k in range(m):
-        mx += px[k]
-        my += py[k]
-        mz += pz[k]
-    mx /= m
-    my /= m
-    mz /= m
-    sxx = 0.0
-    sxy = 0.0
-    syy = 0.0
-    sxz = 0.0
-    syz = 0.0
-    for k in range(m):
-        dx = px[k] - mx
-        dy = py[k] - my
-        dz = pz[k] - mz
-        sxx += dx * dx
-        sxy += dx * dy
-        syy += dy * dy
-        sxz += dx * dz
-        syz += dy * dz
-    det = sxx * syy - sxy * sxy
-    if det <= 1e-12 * max(sxx * syy, 1e-300):
-        return False, 0.0, 0.0, 0.0
-    a = (sxz * syy - syz * sxy) / det
-    b = (syz * sxx - sxz * sxy) / det
-    return True, a, b, mz - a * mx - b * my
 
 
 @nb.njit(cache=True)
@@ -181,7 +147,7 @@ def _node_planes(sx, sy, sz, cnt, cells_per_step, half_cells, n_iy, n_ix, refits
                         m += 1
             if m < min_cells:
                 continue
-            ok, pa, pb, pc = _plane(px, py, pz, m)
+            ok, pa, pb, pc = plane_lsq(px, py, pz, m)
             if not ok:
                 continue
             for _ in range(refits):
@@ -194,7 +160,7 @@ def _node_planes(sx, sy, sz, cnt, cells_per_step, half_cells, n_iy, n_ix, refits
                         q += 1
                 if q < min_cells:
                     break
-                ok2, a2, b2, c2 = _plane(qx, qy, qz, q)
+                ok2, a2, b2, c2 = plane_lsq(qx, qy, qz, q)
                 if not ok2:
                     break
                 pa, pb, pc = a2, b2, c2
