@@ -2,13 +2,19 @@
 
 Where a small (image) candidate overlaps a large (range-based) one the range-based
 one wins (Gor et al.). With XYZ, every rock then gets its own local ground plane
-(its rectangle expanded twice, refitted under the plane) and is dropped when its
+(its rectangle expanded twice, refitted under the plane, moved to the median height)
+and is dropped when its
 centroid is more than ``max_range_m`` from the camera centre (CAHV C, same frame as
 the XYZ) or the height difference inside it (98th minus 2nd percentile of the
 heights above that plane of its points and of a 2-pixel rim, so that its base is
 included) is under ``min_relief_m``.
 
-Beyond the paper, with XYZ: image objects (small candidates and shadows) take the
+Beyond the paper, with XYZ: where plane-fit ran the scene ground model, a rock's
+plane is fitted to the points of its rectangle that the model calls ground (within
+``ground_sigmas`` x its noise): among touching rocks the rectangle is mostly rock,
+and a plane through all of it (even refitted) stands on them, not on the ground.
+
+Image objects (small candidates and shadows) take the
 plane-fit stage's elevation test. An object standing significantly above its
 surroundings (z >= ``min_z``) is part of a rock — a lit face, or a self-shadowed
 face, which unlike a cast shadow is off the ground; adjacent such objects are joined
@@ -41,6 +47,8 @@ class MergeParams:
     min_points: int = field(default=10, metadata={"help": "valid XYZ points a rock needs"})
     min_z: float = field(default=3.0, metadata={"help": "image object elevated: mean height / standard error"})
     max_overlap: float = field(default=0.3, metadata={"help": "image candidate overlapping range ones more: dropped"})
+    ground_sigmas: float = field(default=2.0, metadata={"help": "ground point: within this x noise of the scene ground"})
+    min_band_m: float = field(default=0.005, metadata={"help": "ground point band: noise taken as at least this (m)"})
 
 
 def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
@@ -77,6 +85,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     combined = np.where(large > 0, large, np.where(small > 0, small + n_large, 0)).astype(np.int32)
     has_xyz = "xyz" in state
     xyz = state["xyz"].values if has_xyz else None
+    scene_h = state["scene_height_m"].values if "scene_height_m" in state else None
+    scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
     centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
     keep_ids, methods, reliefs, ranges, planes = [], [], [], [], []
     for k, sl in enumerate(ndi.find_objects(combined), start=1):
@@ -99,10 +109,15 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         if rng > p.max_range_m:
             continue
         big = expanded_rect(sl, shape, p.expand)
-        coef = fit_ground(xyz[big].reshape(-1, 3), p.refits, p.min_points)
+        ground = xyz[big].reshape(-1, 3)
+        if scene_h is not None:  # the scene ground model says which points are ground
+            on_ground = (np.abs(scene_h[big]) <= p.ground_sigmas * scene_n[big]).ravel()
+            if on_ground.sum() >= p.min_points:
+                ground = ground[on_ground]
+        coef = fit_ground(ground, p.refits, p.min_points)
         if coef is None:
             continue
-        coef = recentre(coef, xyz[big])
+        coef = recentre(coef, ground)
         # the height difference inside the rock, its base included: footprint + 2 px rim
         rim_sl = tuple(slice(max(s.start - 2, 0), min(s.stop + 2, n)) for s, n in zip(sl, shape))
         rim = ndi.binary_dilation(combined[rim_sl] == k, iterations=2)
@@ -131,7 +146,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.3",
+    version="1.4",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

@@ -196,13 +196,15 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
                 yield big, rr, cc, h
 
 
-def _scene_ground(xyz, excluded, camera_c, shape, p):
+def _scene_ground(xyz, excluded, camera_c, shape, p, out):
     """Yield (rectangle, rows, cols, heights) of rock components above the scene's
-    metric ground model (the whole image is the rectangle)."""
+    metric ground model (the whole image is the rectangle); put the model's heights
+    and noise (m) into ``out``."""
     from rockcat.plugins.rover.terrain import ground_model
 
     gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
                       p.refits, min_cells=p.min_points)
+    out.update(scene_height_m=gm.height_m, scene_noise_m=gm.noise_m)
     h = gm.height_m
     ok = np.isfinite(h)
     if not ok.any():
@@ -242,9 +244,10 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     cands = []
     fitted = {}
     found = list(_components(xyz, objs, excluded, shape, p, zmap, resolvable))
+    model: dict[str, np.ndarray] = {}
     if p.ground_window_m > 0:
         camera_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
-        found += list(_scene_ground(xyz, excluded, camera_c, shape, p))
+        found += list(_scene_ground(xyz, excluded, camera_c, shape, p, model))
     for big, rr, cc, h in found:
         key = (big[0].start, big[0].stop, big[1].start, big[1].stop)
         if key not in fitted:  # keep the highest estimate where rectangles overlap
@@ -276,6 +279,8 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
         ground_height_m=(("y", "x"), height, {"units": "m", "description": "height above the local ground plane"}),
         object_z=(("y", "x"), zmap, {"description": "object mean height / its standard error"}),
         object_resolvable=(("y", "x"), resolvable, {"description": "range could resolve a rock this size"}),
+        **{k: (("y", "x"), v.astype(np.float32), {"units": "m", "description": d}) for (k, v), d in zip(
+            model.items(), ("height above the scene ground model", "scene ground model noise"))},
     )
 
 
