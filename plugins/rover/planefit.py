@@ -43,7 +43,9 @@ Beyond the paper, each documented and switchable:
   scene's own range-dependent noise, so that rocks mean shift merged into the
   background, or that fill their own rectangle, are found too. A component there is
   dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
-  ridge) or when its mean rise is under ``min_aspect`` times its width (a swell).
+  ridge) or when its top (95th percentile height) is under ``min_top_aspect`` times
+  its width across the line of sight (a swell: rocks stand about half their diameter
+  high, Golombek et al. 2003).
 
 Scenes without XYZ pass through unchanged.
 """
@@ -53,7 +55,6 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
-import numba as nb
 import numpy as np
 import xarray as xr
 from scipy import ndimage as ndi
@@ -77,6 +78,7 @@ class PlaneFitParams:
     max_overlap: float = field(default=0.3, metadata={"help": "a component overlapping kept ones more is a duplicate"})
     corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
+    min_top_aspect: float = field(default=0.2, metadata={"help": "ground-model rock: top >= this x its width"})
     ground_window_m: float = field(default=1.0, metadata={"help": "scene ground model: window side (m); 0 off"})
     ground_step_m: float = field(default=0.25, metadata={"help": "scene ground model: node spacing (m)"})
     ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
@@ -104,22 +106,19 @@ def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: i
     return parts or [comp]
 
 
-def _extent(pts: np.ndarray) -> float:
-    """Horizontal extent (m) of points: the larger of their X and Y 2-98 % ranges (the
-    range data at a rock's outline holds mixed pixels far behind or in front of it)."""
+def _extent(pts: np.ndarray, camera_c: np.ndarray) -> float:
+    """Width (m) of a rock's points across the line of sight: the 2-98 % range of their
+    horizontal positions perpendicular to the camera-to-rock direction. Stereo range
+    error lies along the line of sight (tens of centimetres at 15 m) and mixed pixels
+    at the outline fall far behind or in front; neither widens this measure."""
     if len(pts) < 2:
         return 0.0
-    return float(_extent_nb(np.ascontiguousarray(pts[:, 0], np.float64), np.ascontiguousarray(pts[:, 1], np.float64)))
-
-
-@nb.njit(cache=True)
-def _extent_nb(x, y):
-    n = x.size
-    lo = int(0.02 * (n - 1) + 0.5)
-    hi = int(0.98 * (n - 1) + 0.5)
-    xs = np.sort(x)
-    ys = np.sort(y)
-    return max(xs[hi] - xs[lo], ys[hi] - ys[lo])
+    d = np.median(pts[:, :2], axis=0) - np.asarray(camera_c, float)[:2]
+    norm = float(np.hypot(d[0], d[1]))
+    u = np.array([-d[1], d[0]]) / norm if norm > 0 else np.array([1.0, 0.0])
+    s = np.sort(pts[:, :2].astype(np.float64) @ u)
+    n = s.size
+    return float(s[int(0.98 * (n - 1) + 0.5)] - s[int(0.02 * (n - 1) + 0.5)])
 
 
 def _touches(sl: tuple[slice, slice], big: tuple[slice, slice], shape: tuple[int, int]) -> bool:
@@ -159,7 +158,7 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
             yield rr + sl[0].start, cc + sl[1].start
 
 
-def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
+def _components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable):
     """Yield (rectangle, rows, cols, heights) per range-based component of an object;
     fill ``zmap`` / ``resolvable`` with each object's elevation test."""
     for k, sl in enumerate(ndi.find_objects(objs), start=1):
@@ -183,7 +182,7 @@ def _components(xyz, objs, excluded, shape, p, zmap, resolvable):
             se = max(sigma, 1e-3) / np.sqrt(max(oh.size / p.corr_px, 1.0))
             pts = xyz[sl][own_full]
             pts = pts[np.isfinite(pts).all(axis=1)]
-            span = _extent(pts)
+            span = _extent(pts, camera_c)
             rise = float(np.mean(oh) - np.median(ring))
             # a rock is a compact protrusion: its mean rise is a fair part of its width
             z = rise / se if rise >= p.min_aspect * span else min(rise / se, 0.0)
@@ -217,8 +216,8 @@ def _scene_ground(xyz, excluded, camera_c, shape, p, out):
     for rr, cc in _hysteresis(hz, thresh, low, excluded | ~ok, full, shape, p):
         pts = xyz[rr, cc]
         pts = pts[np.isfinite(pts).all(axis=1)]
-        span = _extent(pts)
-        if span > p.max_rock_m or float(np.mean(h[rr, cc])) < p.min_aspect * span:
+        span = _extent(pts, camera_c)
+        if span > p.max_rock_m or float(np.percentile(h[rr, cc], 95)) < p.min_top_aspect * span:
             continue  # a ridge or a terrain swell, not a compact protrusion
         yield full, rr, cc, h
 
@@ -243,10 +242,10 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     resolvable = np.zeros(shape, bool)
     cands = []
     fitted = {}
-    found = list(_components(xyz, objs, excluded, shape, p, zmap, resolvable))
+    camera_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+    found = list(_components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable))
     model: dict[str, np.ndarray] = {}
     if p.ground_window_m > 0:
-        camera_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
         found += list(_scene_ground(xyz, excluded, camera_c, shape, p, model))
     for big, rr, cc, h in found:
         key = (big[0].start, big[0].stop, big[1].start, big[1].stop)
