@@ -6,6 +6,20 @@ exceeds ``sigma_factor`` standard deviations of the whole pile's scores at that 
 Accepted candidates claim their points, larger feature sizes first; a candidate
 mostly (``max_overlap``) on already claimed points is the same boulder again.
 
+Beyond the paper, on by default: a boulder stands out of the pile. A candidate whose
+points rise less than ``min_protrusion_m`` above the plane of the pile around it (the
+coarse points within ``ring_m`` outside it; the plane's normal toward the pile's up)
+is a cluster of cobbles on a crest, which is convex at the feature size and passes
+the 1 sigma test too. The default, 0.12 m, is 30 % of a 0.4 m boulder: an oversize
+boulder at least 30 % exposed stands that high; set it to 0.3 x your oversize size.
+
+Optional, off by default: a candidate whose visible part is a sheet — its
+smallest principal extent under ``min_flatness`` of its largest — is rejected. Pile
+crests of fines are convex at the feature size and pass the 1 sigma test, but they
+are surface patches, thin in depth; a boulder's exposed part is a solid whose depth
+is comparable to its width (broken-rock fragments are blocky). A slab lying flat and
+half buried can be thinner: lower the parameter (or set 0) for such piles.
+
 Beyond the paper (which names intensity as future work), off by default: with
 ``intensity_test`` a candidate whose median reflectivity — intensity x range^2 /
 cos(incidence), correcting the TOF amplitude for distance and angle — is under
@@ -15,12 +29,15 @@ boulder-shaped, but it reflects far less than broken rock.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
+from scipy.spatial import cKDTree
 
 from rockcat.plugin import Stage
+from rockcat.plugins.tof.shape import principal_dims
 
 
 @dataclass(frozen=True)
@@ -30,6 +47,9 @@ class ClassifyParams:
     sigma_factor: float = field(default=1.0, metadata={"help": "mean score must exceed this x pile score std"})
     min_mean_score: float | None = field(default=None, metadata={"help": "optional hard cutoff on the mean score"})
     max_overlap: float = field(default=0.5, metadata={"help": "share of claimed points making a duplicate"})
+    min_protrusion_m: float = field(default=0.12, metadata={"help": "rise above the surrounding pile at least (m; 0 off)"})
+    ring_m: float = field(default=0.15, metadata={"help": "width of the surrounding ring for the protrusion test (m)"})
+    min_flatness: float = field(default=0.0, metadata={"help": "smallest/largest principal extent at least (0: off)"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
     min_reflectivity_ratio: float = field(default=0.5, metadata={"help": "median reflectivity / pile median at least"})
 
@@ -41,6 +61,22 @@ def reflectivity(pts: np.ndarray, nrm: np.ndarray, intensity: np.ndarray) -> np.
     return intensity * r * r / np.maximum(cosi, 0.2)
 
 
+def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray) -> float:
+    """Return how far (m) a candidate's points rise above the pile around it: the 95th
+    percentile of their heights above the least-squares plane (PCA) of the points
+    within ``ring_m`` outside it, the normal turned toward ``up``; NaN without a ring."""
+    inside = np.zeros(len(pts), bool)
+    inside[members] = True
+    near = np.unique(np.concatenate(tree.query_ball_point(pts[members], ring_m)))
+    ring = pts[near[~inside[near]]]
+    if len(ring) < 10:
+        return float("nan")
+    c = ring.mean(axis=0)
+    _, _, vt = np.linalg.svd(ring - c, full_matrices=False)
+    n = vt[2] if np.dot(vt[2], up) >= 0 else -vt[2]
+    return float(np.percentile((pts[members] - c) @ n, 95))
+
+
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     n = state.sizes["coarse"]
     sizes = list(state["size"].values)
@@ -49,6 +85,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         refl = reflectivity(state["cxyz"].values.astype(float), state["cnormal"].values.astype(float),
                             state["cintensity"].values.astype(float))
         pile_refl = float(np.median(refl))
+    cpts = state["cxyz"].values.astype(float)
+    tree = cKDTree(cpts) if p.min_protrusion_m > 0 and len(cpts) else None
+    up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
     cands = []
     for k in range(state.sizes.get("cand", 0)):
         size = float(state["cand_size"].values[k])
@@ -58,6 +97,12 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         ok = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
         if p.min_mean_score is not None:
             ok &= mean_score >= p.min_mean_score
+        if ok and tree is not None:
+            rise = protrusion(cpts, members, tree, p.ring_m, up)
+            ok &= not rise < p.min_protrusion_m  # NaN (no ring around it): kept
+        if ok and p.min_flatness > 0 and len(members) >= 4:
+            dims = principal_dims(state["cxyz"].values[members].astype(float))
+            ok &= dims[2] >= p.min_flatness * dims[0]
         if ok and refl is not None:
             ok &= float(np.median(refl[members])) >= p.min_reflectivity_ratio * pile_refl
         if ok:
@@ -79,5 +124,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.0", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.2", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")

@@ -3,7 +3,9 @@
 Flat-face extension: a boulder grows into neighbouring unassigned coarse points
 (within ``jump_voxels`` x the coarse voxel) whose normal agrees with the mean normal
 of the boulder points next to them by more than ``normal_agreement`` (a flat face
-cut off by the curvature score), repeated until nothing changes.
+cut off by the curvature score), repeated until nothing changes. An extension that
+leaves a boulder a sheet (smallest principal extent under ``min_flatness`` of its
+largest: it ran out onto the pile's surface, see tof/classify) is undone.
 
 Per boulder, from its loaded points (sensor frame, metres): ``point_indices``
 (row-major into the raw organized frame), the 3D centroid, ``range_m`` from the
@@ -36,6 +38,7 @@ class ShapeParams:
     normal_agreement: float = field(default=0.99, metadata={"help": "face growth: normal dot mean normal above"})
     jump_voxels: float = field(default=2.5, metadata={"help": "face growth link distance (x coarse voxel)"})
     max_passes: int = field(default=50, metadata={"help": "face growth passes at most"})
+    min_flatness: float = field(default=0.25, metadata={"help": "undo an extension leaving the boulder flatter (0: off)"})
 
 
 def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int) -> np.ndarray:
@@ -63,11 +66,30 @@ def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: floa
     return label
 
 
+def principal_dims(P: np.ndarray) -> list[float]:
+    """Return the extents (m) of points along their principal axes, largest first: the
+    1-99 % range of the projections (an oriented bounding box robust to stray points)."""
+    c = P.mean(axis=0)
+    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
+    proj = (P - c) @ vt.T
+    ext = np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)
+    out = sorted(ext.tolist(), reverse=True)
+    return out + [0.0] * (3 - len(out))
+
+
 def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     pts = state["cxyz"].values.astype(np.float64)
     nrm = state["cnormal"].values.astype(np.float64)
     link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
-    label = extend_faces(pts, nrm, state["boulder"].values, link, p.normal_agreement, p.max_passes)
+    before = state["boulder"].values
+    label = extend_faces(pts, nrm, before, link, p.normal_agreement, p.max_passes)
+    if p.min_flatness > 0:
+        for b in range(1, int(label.max()) + 1):
+            grown = label == b
+            if grown.sum() > (before == b).sum() and grown.sum() >= 4:
+                dims = principal_dims(pts[grown])
+                if dims[2] < p.min_flatness * dims[0]:
+                    label[grown & (before != b)] = 0
     cop = state["coarse_of_point"].values
     point_label = np.where(cop >= 0, label[np.maximum(cop, 0)], 0).astype(np.int32)
     xyz = state["xyz"].values.astype(np.float64)
@@ -83,9 +105,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         P = xyz[sel]
         idx = np.sort(raw[sel]).astype(np.int32)
         c = P.mean(axis=0)
-        _, _, vt = np.linalg.svd(P - c, full_matrices=False)
-        proj = (P - c) @ vt.T
-        dims = sorted((np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)).tolist(), reverse=True)
+        dims = principal_dims(P)
         try:
             vol = float(ConvexHull(P).volume) if len(P) >= 4 else float("nan")
         except QhullError:
@@ -115,5 +135,5 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.0", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.1", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")

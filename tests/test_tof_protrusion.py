@@ -1,0 +1,42 @@
+"""The protrusion test of tof/classify on analytic shapes (known answers)."""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from rockcat.plugins.tof.classify import protrusion
+
+
+def _plane_with_dome(height: float, radius: float = 0.25, tilt: float = 0.3):
+    """A tilted plane sampled every 2 cm with a dome of ``height`` m (radius m) on it;
+    returns points, the dome's point indices and the plane's up normal."""
+    g = np.arange(-0.8, 0.8, 0.02)
+    x, y = np.meshgrid(g, g)
+    r2 = (x**2 + y**2) / radius**2
+    h = np.where(r2 < 1, height * np.sqrt(np.clip(1 - r2, 0, None)), 0.0)
+    up = np.array([0.0, -np.sin(tilt), np.cos(tilt)])
+    u = np.array([1.0, 0.0, 0.0])
+    v = np.cross(up, u)
+    pts = x.reshape(-1, 1) * u + y.reshape(-1, 1) * v + h.reshape(-1, 1) * up + np.array([0, 0, 4.0])
+    members = np.flatnonzero(r2.ravel() < 1)
+    return pts, members, up
+
+
+def test_a_boulder_rises_by_its_height_a_cobble_bump_does_not():
+    pts, members, up = _plane_with_dome(0.2)
+    rise = protrusion(pts, members, cKDTree(pts), 0.15, up)
+    assert 0.15 < rise <= 0.2  # 95th percentile of a 0.2 m dome
+    pts, members, up = _plane_with_dome(0.05)
+    assert protrusion(pts, members, cKDTree(pts), 0.15, up) < 0.06
+
+
+def test_the_normal_is_turned_up_whatever_the_svd_sign():
+    pts, members, up = _plane_with_dome(0.2)
+    a = protrusion(pts, members, cKDTree(pts), 0.15, up)
+    b = protrusion(pts[::-1].copy(), len(pts) - 1 - members, cKDTree(pts[::-1].copy()), 0.15, up)
+    assert a > 0 and abs(a - b) < 1e-9
+
+
+def test_no_ring_no_verdict():
+    pts, members, up = _plane_with_dome(0.2)
+    only = pts[members]
+    assert np.isnan(protrusion(only, np.arange(len(only)), cKDTree(only), 0.15, up))
