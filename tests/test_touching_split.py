@@ -25,3 +25,15 @@ def test_one_noisy_rock_stays_whole():
     h = _bumps([(40, 60)]) + rng.normal(0, 0.003, (80, 120))
     parts = split_touching(h > 0.02, h, 0.02, 20)
     assert len(parts) == 1
+
+
+def test_a_rock_with_two_tops_stays_whole():
+    # one 0.30 m-high rock whose top holds two bumps 4 cm apart in height from the
+    # pass between them: deeper than the 2 cm noise threshold, but a small dip for
+    # its height (touching rocks meet near the ground)
+    r, c = np.mgrid[0:80, 0:120]
+    body = 0.26 * np.sqrt(np.clip(1 - ((r - 40) ** 2 + (c - 60) ** 2) / 30.0**2, 0, None))
+    bumps = _bumps([(40, 48), (40, 72)], radius=9, height=0.06)
+    h = body + bumps
+    parts = split_touching(h > 0.01, h, 0.02, 20)
+    assert len(parts) == 1

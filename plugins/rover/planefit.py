@@ -34,9 +34,10 @@ Beyond the paper, each documented and switchable:
   rock (rocks stand 0.25-0.5 of their width above the ground), and scores z <= 0.
 
 * ``split_touching`` — touching rocks make one component; it is split by a
-  watershed of the heights from its significant peaks (h-maxima with the detection
-  threshold as prominence), so a saddle deeper than the threshold separates rocks
-  while one rock's noisy top stays whole.
+  watershed of the heights from its peaks (h-maxima with the detection threshold as
+  prominence); adjacent basins are joined again unless the saddle between them dips
+  by ``dip_fraction`` of the lower peak too, so touching rocks (which meet near the
+  ground) separate while one rock's facets and noisy top stay whole.
 * ``ground_window_m`` — the same test also runs against a metric ground model of the
   whole scene (``terrain.ground_model``: local planes fitted with the same refits on
   a grid of ``ground_window_m`` squares in X-Y, blended between nodes), with the
@@ -84,13 +85,18 @@ class PlaneFitParams:
     ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
     max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
+    dip_fraction: float = field(default=0.3, metadata={"help": "touching split: saddle dips this x the lower peak"})
 
 
-def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: int) -> list[np.ndarray]:
-    """Split a component holding several touching rocks: watershed of the heights from
-    markers at the significant peaks (h-maxima: the saddle between two peaks at least
-    ``prominence`` metres below the lower one). One peak: the component unchanged.
-    ``comp`` and ``h`` are crops of the same shape; returns masks of that shape."""
+def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: int,
+                   dip_fraction: float = 0.3) -> list[np.ndarray]:
+    """Split a component holding several touching rocks. The heights are flooded
+    (watershed) from their peaks (h-maxima of ``prominence`` metres, the noise-level
+    detection threshold); two adjacent basins stay one rock unless the saddle between
+    them dips by at least ``dip_fraction`` of the lower peak's height as well —
+    touching rocks meet low, near the ground, while the facets and bumps of one rock
+    dip a little way from its top. ``comp`` and ``h`` are crops of the same shape;
+    returns masks of that shape (the component unchanged when it is one rock)."""
     from skimage.morphology import h_maxima
     from skimage.segmentation import watershed
 
@@ -102,8 +108,35 @@ def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: i
     if n <= 1:
         return [comp]
     lab = watershed(-sub, markers, mask=comp)
-    parts = [lab == k for k in range(1, n + 1) if (lab == k).sum() >= min_px]
-    return parts or [comp]
+    top = ndi.maximum(sub, lab, index=np.arange(n + 1))
+    # saddles: the highest pass between each pair of adjacent basins (4-neighbours)
+    saddle: dict[tuple[int, int], float] = {}
+    for a, b, ha, hb in ((lab[:, :-1], lab[:, 1:], sub[:, :-1], sub[:, 1:]), (lab[:-1], lab[1:], sub[:-1], sub[1:])):
+        edge = (a != b) & (a > 0) & (b > 0)
+        for i, j, v in zip(a[edge], b[edge], np.minimum(ha[edge], hb[edge])):
+            key = (min(i, j), max(i, j))
+            if v > saddle.get(key, -np.inf):
+                saddle[key] = float(v)
+    parent = list(range(n + 1))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for (i, j), v in sorted(saddle.items(), key=lambda kv: -kv[1]):  # highest passes first
+        ri, rj = find(i), find(j)
+        if ri == rj:
+            continue
+        low = min(top[ri], top[rj])
+        if low - v < max(prominence, dip_fraction * low):
+            parent[rj] = ri
+            top[ri] = max(top[ri], top[rj])
+    roots = np.array([find(i) for i in range(n + 1)])
+    merged = roots[lab]
+    parts = [merged == r for r in np.unique(roots[1:]) if (merged == r).sum() >= min_px]
+    return parts if len(parts) > 1 else [comp]
 
 
 def _extent(pts: np.ndarray, camera_c: np.ndarray) -> float:
@@ -152,7 +185,8 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
             sl = low_boxes[gid - 1]
             comp = low_lab[sl] == gid
         prominence = float(np.median(thresh[sl][comp])) if np.ndim(thresh) else thresh
-        parts = split_touching(comp, h[sl], prominence, p.min_component_px) if p.split_touching else [comp]
+        parts = (split_touching(comp, h[sl], prominence, p.min_component_px, p.dip_fraction)
+                 if p.split_touching else [comp])
         for part in parts:
             rr, cc = np.nonzero(part)
             yield rr + sl[0].start, cc + sl[1].start
@@ -286,7 +320,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.7",
+    version="1.8",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

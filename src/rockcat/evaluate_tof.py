@@ -1,7 +1,9 @@
 """TOF part of ``rockcat eval``: boulders matched by point-footprint IoU >= 0.5.
 
 Domain: boulders at least ``min_size_m`` (largest truth dimension of the exposed part)
-with at least ``min_exposed`` of their surface exposed; dirt mounds are not boulders —
+with at least ``min_exposed`` of their surface exposed and at least
+``min_visible_points`` points seen by the sensor (a boulder hidden behind others is
+not observable by any method); dirt mounds are not boulders —
 reporting one is a false positive. Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
 would show alone... approximated by visible/alone < 0.5), far (range > 5 m).
@@ -18,7 +20,8 @@ def _iou(a: set[int], b: set[int]) -> float:
     return len(a & b) / max(len(a | b), 1)
 
 
-def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: float = 0.3) -> dict:
+def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: float = 0.3,
+                 min_visible_points: int = 20) -> dict:
     """Return per-subset tallies and the median principal-dimension error."""
     from rockcat.evaluate import Tally
 
@@ -56,7 +59,8 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                     mound_reported += 1
                     add("all", Tally(fp=1))
                 continue
-            in_domain = b["dims_m"][0] >= min_size_m and b["exposed_fraction"] >= min_exposed
+            in_domain = (b["dims_m"][0] >= min_size_m and b["exposed_fraction"] >= min_exposed
+                         and len(b["point_indices"]) >= min_visible_points)
             if not in_domain:
                 continue
             one = Tally(tp=1) if matched else Tally(fn=1)
