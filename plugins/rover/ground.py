@@ -109,6 +109,38 @@ def height_above(xyz: np.ndarray, coef: np.ndarray) -> np.ndarray:
     return (a * xyz[..., 0] + b * xyz[..., 1] + c - xyz[..., 2]) / np.sqrt(a * a + b * b + 1.0)
 
 
+def recentred_heights(xyz: np.ndarray, coef: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """``recentre``, ``height_above`` and ``ground_noise`` in one compiled pass: return
+    the plane moved to the points' median height, each point's height above it (m,
+    shape of ``xyz`` without its last axis, NaN kept) and the ground noise (m)."""
+    pts = np.ascontiguousarray(xyz, dtype=np.float64).reshape(-1, 3)
+    a, b, c = (float(v) for v in coef)
+    h, c2, sigma = _recentred(pts, a, b, c)
+    return np.array([a, b, c2]), h.reshape(xyz.shape[:-1]), sigma
+
+
+@nb.njit(cache=True)
+def _recentred(pts, a, b, c):
+    n = pts.shape[0]
+    norm = np.sqrt(a * a + b * b + 1.0)
+    h = np.empty(n)
+    vals = np.empty(n)
+    m = 0
+    for i in range(n):
+        h[i] = (a * pts[i, 0] + b * pts[i, 1] + c - pts[i, 2]) / norm
+        if np.isfinite(h[i]):
+            vals[m] = h[i]
+            m += 1
+    if m == 0:
+        return h, c, 0.0
+    med = np.median(vals[:m])
+    for i in range(n):
+        h[i] -= med
+    for k in range(m):
+        vals[k] = abs(vals[k] - med)
+    return h, c - med * norm, 1.4826 * np.median(vals[:m])
+
+
 def ground_noise(heights: np.ndarray) -> float:
     """Return a robust noise level (m) of ground heights: 1.4826 x the median absolute
     deviation from the median of the points' heights above the fitted plane. Rocks

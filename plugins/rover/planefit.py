@@ -56,12 +56,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 
+import numba as nb
 import numpy as np
 import xarray as xr
 from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.ground import expanded_rect, fit_ground, ground_noise, height_above, recentre
+from rockcat.plugins.rover.ground import expanded_rect, fit_ground, recentred_heights
 
 
 @dataclass(frozen=True)
@@ -146,12 +147,19 @@ def _extent(pts: np.ndarray, camera_c: np.ndarray) -> float:
     at the outline fall far behind or in front; neither widens this measure."""
     if len(pts) < 2:
         return 0.0
-    d = np.median(pts[:, :2], axis=0) - np.asarray(camera_c, float)[:2]
-    norm = float(np.hypot(d[0], d[1]))
-    u = np.array([-d[1], d[0]]) / norm if norm > 0 else np.array([1.0, 0.0])
-    s = np.sort(pts[:, :2].astype(np.float64) @ u)
+    c = np.asarray(camera_c, float)
+    return float(_extent_across(np.ascontiguousarray(pts[:, :2], dtype=np.float64), c[0], c[1]))
+
+
+@nb.njit(cache=True)
+def _extent_across(xy, cx, cy):
+    dx = np.median(xy[:, 0]) - cx
+    dy = np.median(xy[:, 1]) - cy
+    norm = np.hypot(dx, dy)
+    ux, uy = (-dy / norm, dx / norm) if norm > 0 else (1.0, 0.0)
+    s = np.sort(xy[:, 0] * ux + xy[:, 1] * uy)
     n = s.size
-    return float(s[int(0.98 * (n - 1) + 0.5)] - s[int(0.02 * (n - 1) + 0.5)])
+    return s[int(0.98 * (n - 1) + 0.5)] - s[int(0.02 * (n - 1) + 0.5)]
 
 
 def _touches(sl: tuple[slice, slice], big: tuple[slice, slice], shape: tuple[int, int]) -> bool:
@@ -203,9 +211,8 @@ def _components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable):
         coef = fit_ground(sub.reshape(-1, 3), p.refits, p.min_points)
         if coef is None:
             continue
-        coef = recentre(coef, sub)
-        h = height_above(sub, coef).astype(np.float32)
-        sigma = ground_noise(h)
+        coef, h, sigma = recentred_heights(sub, coef)
+        h = h.astype(np.float32)
         own_full = objs[sl] == k
         own_big = objs[big] == k
         oh = h[own_big]
