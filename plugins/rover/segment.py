@@ -59,7 +59,7 @@ def run(state: xr.Dataset, params: SegmentParams) -> xr.Dataset:
 STAGE = Stage(
     name="meanshift",
     slot="rover/segment",
-    version="1.0",
+    version="1.1",
     params=SegmentParams,
     run=run,
     doc="EDISON-style joint spatial-range mean shift (flat kernel), region fusion and pruning",

@@ -4,7 +4,9 @@ A capture directory (``<site>/<timestamp>/``) holds frames (``*.pcd`` — ascii,
 or binary_compressed — or ``*.ply``) with ``x y z`` and ``intensity``, organized
 (WIDTH x HEIGHT, NaN for pixels without a return) or not, and optionally a
 ``capture.json`` with the sensor ``model``, ``units`` (``m`` or ``mm``), ``site``,
-``captured_at``, ``sensor_to_world`` (4 x 4) and ``world_up``. Each frame is a scene.
+``captured_at``, ``sensor_to_world`` (4 x 4) and ``world_up``. Each frame is a scene;
+the ``tof-capture`` source (``plugins/sources/tof_capture.py``) makes a capture
+directory one scene instead.
 
 PCD headers are parsed and checked here (fields, sizes, counts, data kind, file size)
 before Open3D's tensor reader sees the file, so a broken or hostile file gets a clear
@@ -161,15 +163,18 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
             yield scan_guarded(f, "tof", "tof", "frame", lambda f=f: _scene(root, f))
 
 
-def _scene(root: Path, f: Path) -> Scene:
-    """Build the scene of one frame from its header and ``capture.json``."""
-    if f.suffix.lower() == ".pcd":
-        read_pcd_header(f)
+def _scene(root: Path, f: Path, frames: list[Path] | None = None) -> Scene:
+    """Build the scene of one frame (or, with ``frames``, of a whole capture directory:
+    scene id and product id are then the directory's) from the headers and
+    ``capture.json``."""
+    for g in frames or [f]:
+        if g.suffix.lower() == ".pcd":
+            read_pcd_header(g)
     info = _capture_info(f.parent)
-    rel = f.relative_to(root)
+    rel = f.parent.relative_to(root) if frames else f.relative_to(root)
     site = str(info.get("site") or (f.parent.parent.name if f.parent.parent != root.parent else "tof"))
-    inputs = [f] + ([f.parent / "capture.json"] if (f.parent / "capture.json").is_file() else [])
-    pid = str(rel.with_suffix(""))
+    inputs = list(frames or [f]) + ([f.parent / "capture.json"] if (f.parent / "capture.json").is_file() else [])
+    pid = str(rel.with_suffix("")) if not frames else str(rel)
     if pid.startswith("tof/"):
         pid = pid[4:]
     return Scene(
@@ -177,7 +182,8 @@ def _scene(root: Path, f: Path) -> Scene:
         paths=tuple(str(p.relative_to(root)) for p in inputs), input_hash=hash_files(inputs),
         meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
               "acquired_at": _when(info, f.parent), "units": info.get("units", "m"),
-              "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up")},
+              "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up"),
+              "frames": len(frames) if frames else 1},
     )
 
 
@@ -187,6 +193,11 @@ def load(scene: Scene) -> xr.Dataset:
     Raises only :class:`InputError` (or OSError) for bad data."""
     path = scene.path(0)
     xyz, inten, width, height = _read_points(path)
+    return _state(scene, path, xyz, inten, width, height)
+
+
+def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: int, height: int) -> xr.Dataset:
+    """The scene state of a frame's points (``xyz`` in the file's units)."""
     scale = 0.001 if scene.meta.get("units") == "mm" else 1.0
     xyz = xyz * scale
     valid = np.isfinite(xyz).all(axis=1) & np.isfinite(inten) & (np.abs(xyz) < 1e3).all(axis=1)
@@ -197,7 +208,7 @@ def load(scene: Scene) -> xr.Dataset:
     if s2w is not None:
         m = np.asarray(s2w, float)
         if m.shape != (4, 4) or not np.isfinite(m).all():
-            raise InputError(scene.path(1) if len(scene.paths) > 1 else path, "sensor_to_world is not a finite 4x4 matrix")
+            raise InputError(scene.path(len(scene.paths) - 1), "sensor_to_world is not a finite 4x4 matrix")
         world_up = np.asarray(scene.meta.get("world_up") or [0, 0, 1], float)
         up = m[:3, :3].T @ world_up
         up /= np.linalg.norm(up)

@@ -10,7 +10,7 @@ A configuration file is TOML with one table per slot of each pipeline::
     feature_sizes = [0.6, 0.4]
 
     [sources]
-    enabled = ["mer", "tof"]    # optional: which source plugins scan (default: all)
+    enabled = ["mer", "tof"]    # optional: which source plugins scan (default: all but tof-capture)
 
 Everything is checked before any scene runs; an unknown pipeline, slot, plugin or
 parameter, or a value of the wrong type, raises :class:`ConfigError` naming what is
@@ -104,7 +104,7 @@ def resolve(raw: dict[str, Any]) -> PipelineConfig:
     raw = dict(raw)
     src_table = raw.pop("sources", {})
     all_sources = sources()
-    enabled = tuple(src_table.get("enabled", list(all_sources)))
+    enabled = tuple(src_table.get("enabled", [n for n, s in all_sources.items() if s.enabled_by_default]))
     for name in enabled:
         if name not in all_sources:
             raise ConfigError(f"[sources] unknown source plugin {name!r}; valid: {', '.join(all_sources)}")

@@ -69,6 +69,7 @@ class Source:
     scan: Callable[[Path, list[Path]], Iterable[Scene | "ScanProblem"]]
     load: Callable[[Scene], xr.Dataset]
     doc: str = ""
+    enabled_by_default: bool = True  # False: scans only when named in [sources] enabled
 
 
 @dataclass(frozen=True)
