@@ -199,7 +199,8 @@ def load(scene: Scene) -> xr.Dataset:
 def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: int, height: int) -> xr.Dataset:
     """The scene state of a frame's points (``xyz`` in the file's units)."""
     scale = 0.001 if scene.meta.get("units") == "mm" else 1.0
-    xyz = xyz * scale
+    with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
+        xyz = xyz * scale
     valid = np.isfinite(xyz).all(axis=1) & np.isfinite(inten) & (np.abs(xyz) < 1e3).all(axis=1)
     if not valid.any():
         raise InputError(path, "no valid points (all NaN or infinite)")
