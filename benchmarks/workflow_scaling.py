@@ -84,7 +84,6 @@ def main() -> int:
     from prefect_server import PrefectServer
 
     from rockcat.synth.archive import synth
-    from rockcat.workflows.flow import reprocess
 
     full = a.data / f"src{max(a.sizes)}_{a.px}"
     if not (full / "archive").exists():
@@ -97,6 +96,8 @@ def main() -> int:
     server = PrefectServer(home)
     os.environ["PREFECT_API_URL"] = server.url
     os.environ["PREFECT_HOME"] = str(home)
+    from rockcat.workflows.flow import reprocess  # after the environment names the server
+
     print(f"{'scenes':>6s} {'wall s':>8s} {'s/scene':>8s} {'proc s/scene':>12s} {'peak RSS per worker (MiB)':>27s}")
     try:
         for n in a.sizes:
@@ -115,7 +116,7 @@ def main() -> int:
                     p.wait(30)
             from rockcat.catalog.query import query
 
-            proc = query(base / f"cat{n}", "SELECT avg(seconds) FROM scenes").fetchall()[0][0]
+            proc = query(base / f"cat{n}", "SELECT avg(seconds) AS s FROM scenes").column(0)[0].as_py()
             print(f"{n:6d} {wall:8.1f} {wall / n:8.2f} {proc:12.2f} {' / '.join(f'{r:.0f}' for r in rss):>27s}"
                   f"   (ok {s['ok']}, failed {s['failed']}, rocks {s['rocks']})", flush=True)
     finally:
