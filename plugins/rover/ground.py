@@ -30,24 +30,30 @@ def _fit_ground(x, y, z, refits, min_points):
     ok, a, b, c = plane_lsq(px, py, pz, n)
     if not ok:
         return False, 0.0, 0.0, 0.0
-    qx = np.empty(n)
-    qy = np.empty(n)
-    qz = np.empty(n)
+    a, b, c = refit_under(px, py, pz, n, a, b, c, refits, min_points, np.empty(n), np.empty(n), np.empty(n))
+    return True, a, b, c
+
+
+@nb.njit(cache=True)
+def refit_under(px, py, pz, m, a, b, c, refits, min_points, qx, qy, qz):
+    """Refit Z = A X + B Y + C ``refits`` times on the first ``m`` points that lie under
+    the current plane (Z down: larger Z), stopping when fewer than ``min_points``
+    remain; ``qx, qy, qz`` are scratch buffers of length >= m. Returns (A, B, C)."""
     for _ in range(refits):
-        m = 0
-        for k in range(n):
-            if pz[k] >= a * px[k] + b * py[k] + c:  # Z down: under the plane
-                qx[m] = px[k]
-                qy[m] = py[k]
-                qz[m] = pz[k]
-                m += 1
-        if m < min_points or m < 3:
+        q = 0
+        for k in range(m):
+            if pz[k] >= a * px[k] + b * py[k] + c:
+                qx[q] = px[k]
+                qy[q] = py[k]
+                qz[q] = pz[k]
+                q += 1
+        if q < max(min_points, 3):
             break
-        ok2, a2, b2, c2 = plane_lsq(qx, qy, qz, m)
-        if not ok2:
+        ok, a2, b2, c2 = plane_lsq(qx, qy, qz, q)
+        if not ok:
             break
         a, b, c = a2, b2, c2
-    return True, a, b, c
+    return a, b, c
 
 
 @nb.njit(cache=True)

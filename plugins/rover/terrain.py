@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from rockcat.plugins.rover.ground import plane_lsq
+from rockcat.plugins.rover.ground import plane_lsq, refit_under
 
 
 @dataclass(frozen=True)
@@ -150,27 +150,14 @@ def _node_planes(sx, sy, sz, cnt, cells_per_step, half_cells, n_iy, n_ix, refits
             ok, pa, pb, pc = plane_lsq(px, py, pz, m)
             if not ok:
                 continue
-            for _ in range(refits):
-                q = 0
-                for k in range(m):
-                    if pz[k] >= pa * px[k] + pb * py[k] + pc:  # Z down: under the plane
-                        qx[q] = px[k]
-                        qy[q] = py[k]
-                        qz[q] = pz[k]
-                        q += 1
-                if q < min_cells:
-                    break
-                ok2, a2, b2, c2 = plane_lsq(qx, qy, qz, q)
-                if not ok2:
-                    break
-                pa, pb, pc = a2, b2, c2
+            pa, pb, pc = refit_under(px, py, pz, m, pa, pb, pc, refits, min_cells, qx, qy, qz)
             norm = np.sqrt(pa * pa + pb * pb + 1.0)
             for k in range(m):
                 hh[k] = (pa * px[k] + pb * py[k] + pc - pz[k]) / norm
             med = _ground_mode(hh[:m])
             out[a, b, 0] = pa
             out[a, b, 1] = pb
-            out[a, b, 2] = pc - med * norm  # datum: the cells' median height
+            out[a, b, 2] = pc - med * norm  # datum: the ground level
             out[a, b, 3] = 1.0
     return out
 
