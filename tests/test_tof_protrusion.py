@@ -40,3 +40,35 @@ def test_no_ring_no_verdict():
     pts, members, up = _plane_with_dome(0.2)
     only = pts[members]
     assert np.isnan(protrusion(only, np.arange(len(only)), cKDTree(only), 0.15, up))
+
+
+def _state(height: float, score: float):
+    """A classify-stage state: one candidate (the dome) with mean score ``score`` on a
+    pile whose score deviation is 1."""
+    import json
+
+    import xarray as xr
+
+    pts, members, up = _plane_with_dome(height)
+    scores = np.zeros(len(pts))
+    scores[members] = score
+    cand = np.empty(1, dtype=object)
+    cand[0] = members
+    return xr.Dataset(
+        {"cxyz": (("coarse", "xyz"), pts.astype(np.float32)),
+         "score": (("size", "coarse"), scores[None, :]),
+         "pile_score_std": (("size",), np.array([1.0])),
+         "cand_size": (("cand",), np.array([0.3])),
+         "cand_points": (("cand",), cand)},
+        coords={"size": [0.3]}, attrs={"up": json.dumps(up.tolist())})
+
+
+def test_classify_combines_the_score_and_protrusion_tests():
+    from rockcat.plugins.tof.classify import ClassifyParams, run
+
+    p = ClassifyParams()
+    assert run(_state(0.25, 2.0), p)["boulder"].values.max() == 1  # convex and standing out
+    assert run(_state(0.08, 2.0), p)["boulder"].values.max() == 0  # passes 1 sigma, does not protrude
+    assert run(_state(0.25, 0.5), p)["boulder"].values.max() == 1  # nearly flush: under 1 sigma, protrudes
+    assert run(_state(0.25, 0.5), ClassifyParams(accept_protrusion_m=0))["boulder"].values.max() == 0  # paper
+    assert run(_state(0.25, -1.0), p)["boulder"].values.max() == 0  # not convex

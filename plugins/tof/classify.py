@@ -12,6 +12,10 @@ coarse points within ``ring_m`` outside it; the plane's normal toward the pile's
 is a cluster of cobbles on a crest, which is convex at the feature size and passes
 the 1 sigma test too. The default, 0.12 m, is 30 % of a 0.4 m boulder: an oversize
 boulder at least 30 % exposed stands that high; set it to 0.3 x your oversize size.
+The other way round, a convex candidate (mean score > 0) rising at least
+``accept_protrusion_m`` (0.15 m) is a boulder even under the 1 sigma test: a nearly
+flush boulder's exposed cap is less curved than the pile's cobbles, but no cobble
+cluster stands that far out (0: the paper's test alone).
 
 Optional, off by default: a candidate whose visible part is a sheet — its
 smallest principal extent under ``min_flatness`` of its largest — is rejected. Pile
@@ -48,6 +52,7 @@ class ClassifyParams:
     min_mean_score: float | None = field(default=None, metadata={"help": "optional hard cutoff on the mean score"})
     max_overlap: float = field(default=0.5, metadata={"help": "share of claimed points making a duplicate"})
     min_protrusion_m: float = field(default=0.12, metadata={"help": "rise above the surrounding pile at least (m; 0 off)"})
+    accept_protrusion_m: float = field(default=0.15, metadata={"help": "convex candidate rising this much: boulder even under 1 sigma (m; 0 off)"})
     ring_m: float = field(default=0.15, metadata={"help": "width of the surrounding ring for the protrusion test (m)"})
     min_flatness: float = field(default=0.0, metadata={"help": "smallest/largest principal extent at least (0: off)"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
@@ -97,9 +102,11 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         ok = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
         if p.min_mean_score is not None:
             ok &= mean_score >= p.min_mean_score
-        if ok and tree is not None:
-            rise = protrusion(cpts, members, tree, p.ring_m, up)
+        rise = protrusion(cpts, members, tree, p.ring_m, up) if tree is not None else float("nan")
+        if tree is not None:
             ok &= not rise < p.min_protrusion_m  # NaN (no ring around it): kept
+        if not ok and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
+            ok = True  # a convex candidate standing this far out is a boulder, even nearly flush
         if ok and p.min_flatness > 0 and len(members) >= 4:
             dims = principal_dims(state["cxyz"].values[members].astype(float))
             ok &= dims[2] >= p.min_flatness * dims[0]
@@ -124,5 +131,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.2", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.3", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")
