@@ -177,10 +177,12 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
     threshold), unless growing reaches the rectangle's border or more than triples the
     component — then the seed component alone; touching rocks split (``split_touching``)."""
     above = (h > thresh) & ~excluded  # thresholds: scalars or per-pixel arrays
+    if np.count_nonzero(above) < p.min_component_px:
+        return  # most rectangles: nothing that could make a rock
     lab, n = ndi.label(above, structure=np.ones((3, 3)))
-    if n == 0:
-        return
     sizes = np.bincount(lab.ravel())
+    if n == 0 or sizes[1:].max() < p.min_component_px:
+        return
     low_lab, _ = ndi.label((h > low) & ~excluded, structure=np.ones((3, 3)))
     low_sizes = np.bincount(low_lab.ravel())
     low_boxes = ndi.find_objects(low_lab)
