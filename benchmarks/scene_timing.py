@@ -31,7 +31,8 @@ def main() -> int:
     out = Path(tempfile.mkdtemp())
     synth(out, rover=a.rover + 1, tof=a.tof + 1, seed=11)
     cfg = load_config(None)
-    scenes = sorted(scan_roots([out / "archive"], sources()).scenes, key=lambda s: s.scene_id)
+    enabled = {n: s for n, s in sources().items() if n in cfg.source_names}
+    scenes = sorted(scan_roots([out / "archive"], enabled).scenes, key=lambda s: s.scene_id)
     for kind, target in (("rover", 4.0), ("tof", 1.0)):
         group = [s for s in scenes if s.kind == kind]
         run_pipeline(group[0], cfg)  # warm-up: compile / load caches
