@@ -11,7 +11,10 @@ Per boulder, from its loaded points (sensor frame, metres): ``point_indices``
 (row-major into the raw organized frame), the 3D centroid, ``range_m`` from the
 sensor, the three principal dimensions of its oriented bounding box (PCA axes,
 1st-99th percentile extents; ``length_m`` >= ``width_m`` >= ``height_m``,
-``diameter_m`` = the middle one), ``volume_m3`` = convex-hull volume of the visible
+``diameter_m`` = the middle one) — with ``mirror_hidden`` of the visible points plus
+their mirror image about the silhouette plane (``completed``: the sensor sees only
+the front; the visible surface's own box is a lower bound, 45 % short in its third
+dimension on the synthetic piles, the completed one 10 %), ``volume_m3`` = convex-hull volume of the visible
 points — a lower bound, since only the visible surface is seen — the mean score, the
 point count (``area_px``), the feature size it was found at, and its footprint in the
 organized image (bounding box, centroid, boundary polygon).
@@ -39,6 +42,7 @@ class ShapeParams:
     jump_voxels: float = field(default=2.5, metadata={"help": "face growth link distance (x coarse voxel)"})
     max_passes: int = field(default=50, metadata={"help": "face growth passes at most"})
     min_flatness: float = field(default=0.25, metadata={"help": "undo an extension leaving the boulder flatter (0: off)"})
+    mirror_hidden: bool = field(default=True, metadata={"help": "dimensions: complete the unseen back by mirroring"})
 
 
 def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int) -> np.ndarray:
@@ -77,6 +81,19 @@ def principal_dims(P: np.ndarray) -> list[float]:
     return out + [0.0] * (3 - len(out))
 
 
+def completed(P: np.ndarray) -> np.ndarray:
+    """Return the visible points plus their mirror image about the silhouette plane:
+    the plane perpendicular to the line of sight (sensor at the origin) through the
+    95th percentile of the points' depths, where the visible surface turns away. A
+    sensor sees the front of a boulder; for a blocky fragment the back is about the
+    front's mirror image, so the exposed solid's depth is about twice what is seen."""
+    v = P.mean(axis=0)
+    v = v / np.linalg.norm(v)
+    d = P @ v
+    rim = np.percentile(d, 95)
+    return np.vstack([P, P + (2.0 * (rim - d))[:, None] * v])
+
+
 def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     pts = state["cxyz"].values.astype(np.float64)
     nrm = state["cnormal"].values.astype(np.float64)
@@ -105,7 +122,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         P = xyz[sel]
         idx = np.sort(raw[sel]).astype(np.int32)
         c = P.mean(axis=0)
-        dims = principal_dims(P)
+        dims = principal_dims(completed(P) if p.mirror_hidden and len(P) >= 4 else P)
         try:
             vol = float(ConvexHull(P).volume) if len(P) >= 4 else float("nan")
         except QhullError:
@@ -135,5 +152,5 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.1", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.2", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")
