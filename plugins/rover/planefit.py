@@ -13,9 +13,11 @@ Beyond the paper, each documented and switchable:
   median height of the rectangle (the ground; see ``ground.recentre``) — the refits
   alone sink it under the ground's lower envelope, and the 2 cm threshold would then
   flag the ground itself.
-* ``fit_small`` — small candidates get the same targeted fit, so that with XYZ every
-  rock's footprint comes from range data ("range wins", as in the merge of Gor et
-  al.); image segments of one rock (its lit and shaded faces) then yield one rock.
+* ``fit_small`` (off by default) — small candidates get the same targeted fit and
+  elevation test. Before the scene ground model existed this was how most rocks got
+  a range footprint; with it, the extra ~3,000 fits per scene added nothing on the
+  diagnosed synthetic set (F1 0.752 vs 0.751), cost precision on the held-out one
+  (0.636 vs 0.653) and ~1 s per scene.
 * ``noise_sigmas`` — the threshold is max(``min_height_m``, k x the robust noise of
   the ground heights in the rectangle): 2 cm is below stereo noise beyond a few
   metres, and noise must not become rocks. Components then grow by hysteresis into
@@ -74,7 +76,7 @@ class PlaneFitParams:
     min_height_m: float = field(default=0.02, metadata={"help": "rock pixel: height above the plane at least (m)"})
     min_points: int = field(default=30, metadata={"help": "valid XYZ points needed for a fit"})
     min_component_px: int = field(default=20, metadata={"help": "smallest rock component kept (px)"})
-    fit_small: bool = field(default=True, metadata={"help": "also fit under small candidates (range wins)"})
+    fit_small: bool = field(default=False, metadata={"help": "also fit under small candidates"})
     noise_sigmas: float = field(default=3.0, metadata={"help": "threshold >= this x robust ground noise (0: off)"})
     low_sigmas: float = field(default=1.5, metadata={"help": "hysteresis: grow components above this x noise"})
     max_overlap: float = field(default=0.3, metadata={"help": "a component overlapping kept ones more is a duplicate"})
@@ -329,7 +331,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.8",
+    version="1.9",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
