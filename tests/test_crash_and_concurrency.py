@@ -60,18 +60,34 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path, archive):
     assert not [p for p in cat.rglob("*") if p.name.endswith(".tmp")]
 
 
+HOLD = """
+import sys
+from rockcat.catalog.store import Catalog
+with Catalog(sys.argv[1]).writer("holder-run"):
+    print("held", flush=True)
+    sys.stdin.read()  # hold the run lock until the test closes stdin
+"""
+
+
 def test_second_concurrent_run_is_refused_naming_the_holder(tmp_path, archive):
+    # the holder takes the catalogue's run lock exactly as a run does (Catalog.writer)
+    # and keeps it until told: a real run of a small archive can finish before a
+    # second process has even started, which made this a race
     cat = tmp_path / "cat"
-    first = subprocess.Popen(RC + ["run", str(archive), "--catalog", str(cat), "--workers", "0", "--no-progress"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
-    t0 = time.time()
-    while not (cat / ".lock").exists() or not (cat / ".lock").read_text():
-        assert time.time() - t0 < 120 and first.poll() is None
-        time.sleep(0.05)
-    second = subprocess.run(RC + ["run", str(archive), "--catalog", str(cat), "--workers", "0", "--no-progress"],
-                            capture_output=True, text=True, env=_env())
-    out, err = first.communicate(timeout=600)
-    assert first.returncode == 0, err
-    assert second.returncode == 2
-    assert "being written by another run" in second.stderr and f"pid={first.pid}" in second.stderr
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(cat)], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, env=_env())
+    assert holder.stdout.readline().strip() == "held"
+    try:
+        second = subprocess.run(RC + ["run", str(archive), "--catalog", str(cat), "--workers", "0", "--no-progress"],
+                                capture_output=True, text=True, env=_env())
+        assert second.returncode == 2
+        assert "being written by another run" in second.stderr and f"pid={holder.pid}" in second.stderr
+        assert "run=holder-run" in second.stderr
+    finally:
+        holder.stdin.close()
+        holder.wait(60)
+    # once the holder is gone the same command runs, and the refused attempt left no trace
+    again = subprocess.run(RC + ["run", str(archive), "--catalog", str(cat), "--workers", "0", "--no-progress"],
+                           capture_output=True, text=True, env=_env())
+    assert again.returncode == 0, again.stderr
     assert query(cat, "SELECT count(*) FROM scenes WHERE status = 'ok'").column(0)[0].as_py() == 8
