@@ -98,12 +98,7 @@ def recentre(coef: np.ndarray, xyz: np.ndarray) -> np.ndarray:
     zero. The refits under the plane keep rocks out of its orientation but sink it to
     the lower envelope of the ground (about two noise levels low); the median of a
     rectangle where rocks are a minority is the ground itself."""
-    h = height_above(xyz.reshape(-1, 3), coef)
-    h = h[np.isfinite(h)]
-    if h.size == 0:
-        return coef
-    a, b, c = coef
-    return np.array([a, b, c - float(np.median(h)) * np.sqrt(a * a + b * b + 1.0)])
+    return recentred_heights(xyz, coef)[0]
 
 
 def height_above(xyz: np.ndarray, coef: np.ndarray) -> np.ndarray:
@@ -116,9 +111,11 @@ def height_above(xyz: np.ndarray, coef: np.ndarray) -> np.ndarray:
 
 
 def recentred_heights(xyz: np.ndarray, coef: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """``recentre``, ``height_above`` and ``ground_noise`` in one compiled pass: return
-    the plane moved to the points' median height, each point's height above it (m,
-    shape of ``xyz`` without its last axis, NaN kept) and the ground noise (m)."""
+    """``recentre`` and ``height_above`` in one compiled pass: return the plane moved
+    to the points' median height, each point's height above it (m, shape of ``xyz``
+    without its last axis, NaN kept) and the ground noise (m): 1.4826 x the median
+    absolute deviation of those heights (rocks cover a minority of a twice-expanded
+    rectangle, so they barely move it)."""
     pts = np.ascontiguousarray(xyz, dtype=np.float64).reshape(-1, 3)
     a, b, c = (float(v) for v in coef)
     h, c2, sigma = _recentred(pts, a, b, c)
@@ -145,16 +142,6 @@ def _recentred(pts, a, b, c):
     for k in range(m):
         vals[k] = abs(vals[k] - med)
     return h, c - med * norm, 1.4826 * np.median(vals[:m])
-
-
-def ground_noise(heights: np.ndarray) -> float:
-    """Return a robust noise level (m) of ground heights: 1.4826 x the median absolute
-    deviation from the median of the points' heights above the fitted plane. Rocks
-    cover a minority of a twice-expanded rectangle, so they barely move it."""
-    h = heights[np.isfinite(heights)]
-    if h.size == 0:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(h - np.median(h))))
 
 
 def expanded_rect(sl: tuple[slice, slice], shape: tuple[int, int], factor: float = 2.0) -> tuple[slice, slice]:

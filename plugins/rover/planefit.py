@@ -65,11 +65,12 @@ from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, recentred_heights
+from rockcat.plugins.rover.terrain import GroundModel, ground_model
 
 
 @dataclass(frozen=True)
 class PlaneFitParams:
-    """Targeted plane-fit parameters (Di et al. defaults; the last three ours)."""
+    """Targeted plane-fit parameters (Di et al.'s: expand, refits, min_height_m; the rest ours)."""
 
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor (x width and height)"})
     refits: int = field(default=3, metadata={"help": "refits using only points under the plane"})
@@ -240,15 +241,9 @@ def _components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable):
                 yield big, rr, cc, h
 
 
-def _scene_ground(xyz, excluded, camera_c, shape, p, out):
+def _scene_ground(xyz, excluded, camera_c, gm: GroundModel, shape, p):
     """Yield (rectangle, rows, cols, heights) of rock components above the scene's
-    metric ground model (the whole image is the rectangle); put the model's heights
-    and noise (m) into ``out``."""
-    from rockcat.plugins.rover.terrain import ground_model
-
-    gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
-                      p.refits, min_cells=p.min_points)
-    out.update(scene_height_m=gm.height_m, scene_noise_m=gm.noise_m)
+    metric ground model ``gm`` (the whole image is the rectangle)."""
     h = gm.height_m
     ok = np.isfinite(h)
     if not ok.any():
@@ -286,16 +281,22 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     zmap = np.full(shape, np.nan, np.float32)
     resolvable = np.zeros(shape, bool)
     cands = []
-    fitted = {}
+    fitted = set()
     camera_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
     found = list(_components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable))
-    model: dict[str, np.ndarray] = {}
+    model = {}
     if p.ground_window_m > 0:
-        found += list(_scene_ground(xyz, excluded, camera_c, shape, p, model))
+        gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
+                          p.refits, min_cells=p.min_points)
+        found += list(_scene_ground(xyz, excluded, camera_c, gm, shape, p))
+        model = {
+            "scene_height_m": (("y", "x"), gm.height_m, {"units": "m", "description": "height above the scene ground model"}),
+            "scene_noise_m": (("y", "x"), gm.noise_m, {"units": "m", "description": "scene ground model noise"}),
+        }
     for big, rr, cc, h in found:
         key = (big[0].start, big[0].stop, big[1].start, big[1].stop)
         if key not in fitted:  # keep the highest estimate where rectangles overlap
-            fitted[key] = True
+            fitted.add(key)
             hv = height[big]
             height[big] = np.where(np.isnan(hv) | (h > hv), h, hv)
         cands.append((rr + big[0].start, cc + big[1].start))
@@ -323,8 +324,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
         ground_height_m=(("y", "x"), height, {"units": "m", "description": "height above the local ground plane"}),
         object_z=(("y", "x"), zmap, {"description": "object mean height / its standard error"}),
         object_resolvable=(("y", "x"), resolvable, {"description": "range could resolve a rock this size"}),
-        **{k: (("y", "x"), v.astype(np.float32), {"units": "m", "description": d}) for (k, v), d in zip(
-            model.items(), ("height above the scene ground model", "scene ground model noise"))},
+        **model,
     )
 
 

@@ -108,7 +108,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         if not ok and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
             ok = True  # a convex candidate standing this far out is a boulder, even nearly flush
         if ok and p.min_flatness > 0 and len(members) >= 4:
-            dims = principal_dims(state["cxyz"].values[members].astype(float))
+            dims = principal_dims(cpts[members])
             ok &= dims[2] >= p.min_flatness * dims[0]
         if ok and refl is not None:
             ok &= float(np.median(refl[members])) >= p.min_reflectivity_ratio * pile_refl
