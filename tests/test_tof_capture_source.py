@@ -65,6 +65,8 @@ def test_a_merged_capture_runs_the_pipeline(tmp_path):
     root, _, info = _capture(tmp_path)
     cfg = resolve({"sources": {"enabled": ["tof-capture"]}})
     scene = scan_roots([root], {"tof-capture": sources()["tof-capture"]}).scenes[0]
+    assert scene.source == "tof-capture"  # the run loads it with the merging source
     state, _ = run_pipeline(scene, cfg)
+    assert state.attrs["frames_merged"] == 3
     assert state.sizes["rock"] >= 1
     assert json.loads(state.attrs["up"])  # the capture's pose reached the state

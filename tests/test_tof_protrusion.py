@@ -72,3 +72,5 @@ def test_classify_combines_the_score_and_protrusion_tests():
     assert run(_state(0.25, 0.5), p)["boulder"].values.max() == 1  # nearly flush: under 1 sigma, protrudes
     assert run(_state(0.25, 0.5), ClassifyParams(accept_protrusion_m=0))["boulder"].values.max() == 0  # paper
     assert run(_state(0.25, -1.0), p)["boulder"].values.max() == 0  # not convex
+    # the acceptance works on its own too (rejection off)
+    assert run(_state(0.25, 0.5), ClassifyParams(min_protrusion_m=0))["boulder"].values.max() == 1

@@ -163,10 +163,10 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
             yield scan_guarded(f, "tof", "tof", "frame", lambda f=f: _scene(root, f))
 
 
-def _scene(root: Path, f: Path, frames: list[Path] | None = None) -> Scene:
+def _scene(root: Path, f: Path, frames: list[Path] | None = None, source: str = "tof") -> Scene:
     """Build the scene of one frame (or, with ``frames``, of a whole capture directory:
     scene id and product id are then the directory's) from the headers and
-    ``capture.json``."""
+    ``capture.json``; ``source`` names the plugin that loads it."""
     for g in frames or [f]:
         if g.suffix.lower() == ".pcd":
             read_pcd_header(g)
@@ -178,7 +178,7 @@ def _scene(root: Path, f: Path, frames: list[Path] | None = None) -> Scene:
     if pid.startswith("tof/"):
         pid = pid[4:]
     return Scene(
-        scene_id=f"tof:{pid}", kind="tof", source="tof", root=str(root),
+        scene_id=f"tof:{pid}", kind="tof", source=source, root=str(root),
         paths=tuple(str(p.relative_to(root)) for p in inputs), input_hash=hash_files(inputs),
         meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
               "acquired_at": _when(info, f.parent), "units": info.get("units", "m"),

@@ -39,7 +39,7 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
     for folder in sorted(by_dir):
         frames = sorted(by_dir[folder])
         yield scan_guarded(frames[0], "tof-capture", "tof", "frame",
-                           lambda frames=frames: _scene(root, frames[0], frames))
+                           lambda frames=frames: _scene(root, frames[0], frames, "tof-capture"))
 
 
 def merge_frames(frames: list[tuple[np.ndarray, np.ndarray, int, int]]) -> tuple[np.ndarray, np.ndarray, int, int]:
@@ -79,5 +79,5 @@ def load(scene: Scene) -> xr.Dataset:
     return state.assign_attrs(frames_merged=n)
 
 
-SOURCE = Source(name="tof-capture", version="1.0", scan=scan, load=load, enabled_by_default=False,
+SOURCE = Source(name="tof-capture", version="1.1", scan=scan, load=load, enabled_by_default=False,
                 doc="TOF capture directories, all frames of a capture merged into one scene (per-pixel median)")

@@ -91,7 +91,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
                             state["cintensity"].values.astype(float))
         pile_refl = float(np.median(refl))
     cpts = state["cxyz"].values.astype(float)
-    tree = cKDTree(cpts) if p.min_protrusion_m > 0 and len(cpts) else None
+    tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0) and len(cpts) else None
     up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
     cands = []
     for k in range(state.sizes.get("cand", 0)):
@@ -103,7 +103,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         if p.min_mean_score is not None:
             ok &= mean_score >= p.min_mean_score
         rise = protrusion(cpts, members, tree, p.ring_m, up) if tree is not None else float("nan")
-        if tree is not None:
+        if p.min_protrusion_m > 0:
             ok &= not rise < p.min_protrusion_m  # NaN (no ring around it): kept
         if not ok and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
             ok = True  # a convex candidate standing this far out is a boulder, even nearly flush
