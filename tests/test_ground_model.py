@@ -48,3 +48,13 @@ def test_no_points_no_model():
     xyz = np.full((20, 20, 3), np.nan, np.float32)
     gm = ground_model(xyz, np.ones((20, 20), bool), np.zeros(3))
     assert np.isnan(gm.height_m).all() and np.isnan(gm.noise_m).all()
+
+
+def test_a_stray_point_far_away_does_not_size_the_model():
+    # the cell grid spans the points' bounding box: one point 5 km out (a mismatch in
+    # a real XYZ product) would make it 10^10 cells; points beyond max_range_m are left out
+    xyz, rock, _ = _field(cover=0.2, noise=0.004)
+    xyz[0, 0] = (5000.0, 3000.0, 0.0)
+    gm = ground_model(xyz, np.ones(rock.shape, bool), np.array([0.0, 0.0, -1.5]))
+    assert np.isnan(gm.height_m[0, 0])
+    assert abs(np.nanmedian(gm.height_m[~rock])) < 0.004

@@ -44,8 +44,10 @@ Beyond the paper, each documented and switchable:
   whole scene (``terrain.ground_model``: local planes fitted with the same refits on
   a grid of ``ground_window_m`` squares in X-Y, blended between nodes), with the
   scene's own range-dependent noise, so that rocks mean shift merged into the
-  background, or that fill their own rectangle, are found too. A component there is
-  dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
+  background, or that fill their own rectangle, are found too. The model covers the
+  points within ``ground_max_range_m`` (40 m: Navcam range error there is of the
+  order of a metre, and merge drops rocks beyond 30 m; raise both together). A
+  component there is dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
   ridge) or when its top (95th percentile height) is under ``min_top_aspect`` times
   its width across the line of sight (a swell: rocks stand about half their diameter
   high, Golombek et al. 2003).
@@ -87,6 +89,7 @@ class PlaneFitParams:
     ground_window_m: float = field(default=1.0, metadata={"help": "scene ground model: window side (m); 0 off"})
     ground_step_m: float = field(default=0.25, metadata={"help": "scene ground model: node spacing (m)"})
     ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
+    ground_max_range_m: float = field(default=40.0, metadata={"help": "scene ground model: points farther are not modelled (m)"})
     max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
     dip_fraction: float = field(default=0.3, metadata={"help": "touching split: saddle dips this x the lower peak"})
@@ -287,7 +290,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     model = {}
     if p.ground_window_m > 0:
         gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
-                          p.refits, min_cells=p.min_points)
+                          p.refits, min_cells=p.min_points, max_range_m=p.ground_max_range_m)
         found += list(_scene_ground(xyz, excluded, camera_c, gm, shape, p))
         model = {
             "scene_height_m": (("y", "x"), gm.height_m, {"units": "m", "description": "height above the scene ground model"}),
@@ -331,7 +334,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.9",
+    version="1.10",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

@@ -234,14 +234,18 @@ def _noise_by_range(height: np.ndarray, rng: np.ndarray, bin_m: float, min_px: i
 
 def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_m: float = 1.0,
                  step_m: float = 0.25, cell_m: float = 0.05, refits: int = 3, min_cells: int = 30,
-                 noise_bin_m: float = 1.0) -> GroundModel:
-    """Model the ground under every pixel of ``use`` (see the module docstring).
+                 noise_bin_m: float = 1.0, max_range_m: float = 40.0) -> GroundModel:
+    """Model the ground under every pixel of ``use`` within ``max_range_m`` of the
+    camera (see the module docstring; the cells cover the points' X-Y bounding box,
+    so a stray point kilometres away must not size the grid).
 
     ``xyz`` is (rows, cols, 3) in metres, Z down; ``camera_c`` the camera centre in the
     same frame (for ranges). Returns a :class:`GroundModel`.
     """
     shape = use.shape
-    use = use & np.isfinite(xyz).all(axis=-1)
+    rng = np.linalg.norm(np.asarray(xyz, np.float64) - np.asarray(camera_c, float), axis=-1)
+    with np.errstate(invalid="ignore"):
+        use = use & np.isfinite(xyz).all(axis=-1) & (rng <= max_range_m)
     if not use.any():
         empty = np.full(shape, np.nan, np.float32)
         return GroundModel(empty, empty.copy())
@@ -258,6 +262,5 @@ def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_
     n_ix = (nx - 1) // per_step + 2
     planes = _node_planes(sx, sy, sz, cnt, per_step, half, n_iy, n_ix, refits, min_cells)
     height = _heights(xyz64, use, planes, x0, y0, step)
-    rng = np.linalg.norm(xyz64 - np.asarray(camera_c, float), axis=-1)
     noise = _noise_by_range(height, rng, noise_bin_m, min_px=200)
     return GroundModel(height, noise)
