@@ -16,11 +16,17 @@ Beyond the paper:
   (camera model in the local-level frame) and has no XYZ (null fraction above
   ``sky_min_null_fraction``). Rocks that matter lie well below the horizon: at 30 m
   a camera 1.5 m up sees the ground at -2.9 deg.
-* **Image-only filter** (scenes without XYZ, ``image_only_filter``): literal rules
-  call nearly every non-background segment a rock. Candidates are kept only when
-  they stand out from the surrounding ground — contrast between the segment and a
-  ring around it above ``min_contrast`` ring standard deviations — or touch a shadow
-  segment on their anti-sun side; adjacent kept pieces are joined into one rock.
+* **Contrast test** (``contrast_ok``, used by merge for objects too small or too
+  far for range to resolve): the segment's mean differs from a ``ring_px`` ring of
+  background around it by more than ``min_contrast`` ring standard deviations.
+* **Image-only grouping** (scenes without XYZ, ``image_only_filter``): literal rules
+  call nearly every non-background segment a rock. Soil is found by its weak,
+  ramp-like boundaries and rock pieces are joined across boundaries much weaker
+  than their outlines, and only compact footprints are kept (``rover/grouping.py``:
+  ``soil_edge``, ``texture_ratio``, ``join_ratio``, ``enclose_fraction``, ``join_passes``,
+  ``min_solidity``). Every resulting rock of any size is a candidate (no plane
+  fit is possible) unless it shares most of its outline with sky (a bright patch
+  left inside the sky).
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ from scipy import ndimage as ndi
 
 from rockcat.camera import CAHV, elevation_map
 from rockcat.plugin import Stage
+from rockcat.plugins.rover.grouping import group_rocks
 from rockcat.plugins.rover.regions import adjacency, local_std, region_stats, relabel_sequential
 
 
@@ -49,23 +56,34 @@ class ClassifyParams:
     sky_texture_ratio: float = field(default=0.85, metadata={"help": "sky: or below this x the ground's median local std"})
     sky_min_elevation_deg: float = field(default=-3.0, metadata={"help": "sky: median ray elevation above (deg)"})
     sky_min_null_fraction: float = field(default=0.9, metadata={"help": "sky: XYZ null fraction above"})
-    image_only_filter: bool = field(default=True, metadata={"help": "reject soil texture when there is no XYZ"})
-    min_contrast: float = field(default=1.5, metadata={"help": "image-only: |mean - ring mean| / ring std"})
-    ring_px: int = field(default=6, metadata={"help": "image-only: width of the surrounding ring (px)"})
+    min_contrast: float = field(default=1.5, metadata={"help": "contrast test: |mean - ring mean| / ring std"})
+    ring_px: int = field(default=6, metadata={"help": "contrast test: width of the surrounding ring (px)"})
+    image_only_filter: bool = field(default=True, metadata={"help": "no XYZ: group soil and rock pieces by boundaries"})
+    soil_edge: float = field(default=3.0, metadata={"help": "image-only: soil boundary step (x the smoother side's texture) under this"})
+    texture_ratio: float = field(default=3.0, metadata={"help": "image-only: soil regions' textures within this factor"})
+    join_ratio: float = field(default=0.7, metadata={"help": "image-only: join pieces across a step under this x their outline"})
+    enclose_fraction: float = field(default=0.4, metadata={"help": "image-only: piece sharing this much outline with one rock joins it"})
+    join_passes: int = field(default=3, metadata={"help": "image-only: joining passes"})
+    min_solidity: float = field(default=0.8, metadata={"help": "image-only: rock footprint area / convex hull area at least"})
 
 
-def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, p: ClassifyParams) -> np.ndarray:
+def _elevation(state: xr.Dataset, shape: tuple[int, int]) -> np.ndarray | None:
+    """Return the per-pixel ray elevation (degrees, local level when known), or None
+    without a camera model."""
+    if "camera" not in state.attrs:
+        return None
+    cam = CAHV.from_dict(json.loads(state.attrs["camera"]))
+    level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else None
+    return elevation_map(cam, shape, level)
+
+
+def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, elev: np.ndarray | None,
+         p: ClassifyParams) -> np.ndarray:
     """Return a boolean per-region array: True for sky regions."""
     cnt, mean, _ = region_stats(seg, img8, n)
     lstd = local_std(img8)
     _, texture, _ = region_stats(seg, lstd, n)
-    below = np.ones(seg.shape, bool)
-    elev = None
-    if "camera" in state.attrs:
-        cam = CAHV.from_dict(json.loads(state.attrs["camera"]))
-        level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else None
-        elev = elevation_map(cam, seg.shape, level)
-        below = elev < p.sky_min_elevation_deg - 5.0  # clearly ground
+    below = np.ones(seg.shape, bool) if elev is None else elev < p.sky_min_elevation_deg - 5.0  # clearly ground
     # smooth relative to this scene's own ground (the 8-bit stretch scales the noise)
     ground_tex = float(np.median(lstd[below])) if below.any() else 0.0
     ok = texture < max(p.sky_max_texture, p.sky_texture_ratio * ground_tex)
@@ -126,13 +144,29 @@ def _contrast_keep(seg: np.ndarray, cand: np.ndarray, bg: np.ndarray, img8: np.n
     return keep
 
 
+def _not_in_sky(lab: np.ndarray, sky: np.ndarray) -> np.ndarray:
+    """Return ``lab`` without the rocks that share more than half their outline with sky
+    (bright patches left inside the sky: a rock stands on the ground)."""
+    k = int(lab.max())
+    if k == 0:
+        return lab
+    ring = ndi.binary_dilation(lab > 0) & (lab == 0)
+    near = ndi.grey_dilation(lab, size=3)  # the rock each ring pixel borders
+    ring_n = np.bincount(near[ring], minlength=k + 1)
+    ring_sky = np.bincount(near[ring & sky], minlength=k + 1)
+    drop = ring_sky > 0.5 * np.maximum(ring_n, 1)
+    drop[0] = True
+    return relabel_sequential(np.where(drop[lab], 0, lab).astype(np.int32))
+
+
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     """Add ``sky`` (bool), ``shadow`` (bool), ``small_cand`` (int32 labels 1..k, 0 none)
     and ``pf_objects`` (int32 labels of large objects and shadows for the plane fit)."""
     seg = state["segments"].values
     img8 = state["image8"].values
     n = int(seg.max()) + 1
-    sky_r = _sky(state, seg, n, img8, p) if p.detect_sky else np.zeros(n, bool)
+    elev = _elevation(state, seg.shape)
+    sky_r = _sky(state, seg, n, img8, elev, p) if p.detect_sky else np.zeros(n, bool)
     valid = np.isfinite(state["image_dn"].values)
     _, invalid_frac, _ = region_stats(seg, (~valid).astype(np.float32), n)
     excluded = sky_r | (invalid_frac > 0.5)
@@ -149,20 +183,12 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     bg_mask = seg == background
     keep = _contrast_keep(seg, cand, bg_mask, img8, p)
     if image_only and p.image_only_filter:
-        a, b = adjacency(seg)
-        touches_shadow = np.zeros(n, bool)
-        m = shadow[a] & cand[b]
-        touches_shadow[b[m]] = True
-        m = shadow[b] & cand[a]
-        touches_shadow[a[m]] = True
-        cand = cand & (keep | touches_shadow)
-        # large objects become candidates too when they stand out (no plane fit possible)
-        cand |= large & _contrast_keep(seg, large, bg_mask, img8, p)
-    cand_mask = cand[seg]
-    if image_only and p.image_only_filter:
-        small_lab, _ = ndi.label(cand_mask, structure=np.ones((3, 3)))  # join adjacent pieces
+        dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
+        small_lab = group_rocks(img8, seg, background, excluded, dark, p.soil_edge, p.texture_ratio, p.join_ratio,
+                                p.enclose_fraction, p.join_passes, p.min_solidity)
+        small_lab = _not_in_sky(small_lab, sky_r[seg])
     else:
-        small_lab = np.where(cand_mask, seg + 1, 0)
+        small_lab = np.where(cand[seg], seg + 1, 0)
     pf = (large | shadow)[seg]
     return state.assign(
         sky=(("y", "x"), sky_r[seg], {"description": "sky (excluded)"}),
@@ -177,7 +203,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.1",
+    version="1.2",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",
