@@ -40,7 +40,7 @@ from scipy import ndimage as ndi
 
 from rockcat.camera import CAHV, elevation_map
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.grouping import group_rocks
+from rockcat.plugins.rover.grouping import find_soil, group_rocks
 from rockcat.plugins.rover.regions import adjacency, local_std, region_stats, relabel_sequential
 
 
@@ -160,8 +160,9 @@ def _not_in_sky(lab: np.ndarray, sky: np.ndarray) -> np.ndarray:
 
 
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
-    """Add ``sky`` (bool), ``shadow`` (bool), ``small_cand`` (int32 labels 1..k, 0 none)
-    and ``pf_objects`` (int32 labels of large objects and shadows for the plane fit)."""
+    """Add ``sky`` (bool), ``shadow`` (bool), ``small_cand`` (int32 labels 1..k, 0 none),
+    ``pf_objects`` (int32 labels of large objects and shadows for the plane fit) and
+    ``contrast_ok`` (bool)."""
     seg = state["segments"].values
     img8 = state["image8"].values
     n = int(seg.max()) + 1
@@ -184,8 +185,8 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     keep = _contrast_keep(seg, cand, bg_mask, img8, p)
     if image_only and p.image_only_filter:
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
-        small_lab = group_rocks(img8, seg, background, excluded, dark, p.soil_edge, p.texture_ratio, p.join_ratio,
-                                p.enclose_fraction, p.join_passes, p.min_solidity)
+        split = find_soil(img8, seg, background, excluded, dark, p.soil_edge, p.texture_ratio)
+        small_lab = group_rocks(split, dark, p.join_ratio, p.enclose_fraction, p.join_passes, p.min_solidity)
         small_lab = _not_in_sky(small_lab, sky_r[seg])
     else:
         small_lab = np.where(cand[seg], seg + 1, 0)

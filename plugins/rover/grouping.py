@@ -37,6 +37,8 @@ holds for smooth synthetic soil and for pebbly real soil alike. Then:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy import ndimage as ndi
 from scipy.sparse import coo_matrix
@@ -101,7 +103,26 @@ def _component_pairs(root: np.ndarray, a, b, s, c, pair_ok: np.ndarray, n: int):
     return length, ssum, u // n, u % n, shared, shared_s
 
 
-def group_rocks(
+@dataclass(frozen=True)
+class SoilSplit:
+    """Regions of one image split into soil and the rest, with their boundary graph."""
+
+    seg: np.ndarray  # int64 region labels 0..n-1
+    a: np.ndarray  # adjacent region pairs a < b
+    b: np.ndarray
+    step: np.ndarray  # boundary step per pair (dimensionless)
+    length: np.ndarray  # boundary length per pair (px)
+    count: np.ndarray  # pixels per region
+    plain: np.ndarray  # per region: neither excluded nor dark
+    root: np.ndarray  # per region: component after the soil flood
+    soil: np.ndarray  # per region: part of the soil component
+
+    def soil_mask(self) -> np.ndarray:
+        """Return the per-pixel soil mask (bool)."""
+        return self.soil[self.seg]
+
+
+def find_soil(
     img8: np.ndarray,
     seg: np.ndarray,
     background: int,
@@ -109,16 +130,12 @@ def group_rocks(
     dark: np.ndarray,
     soil_edge: float,
     texture_ratio: float,
-    join_ratio: float,
-    enclose_fraction: float,
-    join_passes: int,
-    min_solidity: float,
-) -> np.ndarray:
-    """Return int32 rock-candidate labels (1..k, 0 elsewhere) for an image without XYZ.
+) -> SoilSplit:
+    """Return the soil split of an image (rule 1 of the module docstring).
 
     ``seg`` are the segment labels 0..n-1, ``background`` the paper's background
     region, ``excluded`` (per region) sky and invalid regions, ``dark`` (per
-    region) the dark, uniform regions. See the module docstring for the rules.
+    region) the dark, uniform regions.
     """
     seg = seg.astype(np.int64)
     n = int(seg.max()) + 1
@@ -126,7 +143,6 @@ def group_rocks(
     a, b, s, c = boundary_strength(seg, g)
     cnt = np.bincount(seg.ravel(), minlength=n).astype(np.float64)
     plain = ~excluded & ~dark
-    # 1. soil: the largest component joined through boundaries no stronger than texture
     texture = interior_gradient(seg, g, n)
     floor = 0.5 * float(np.median(g[seg == background]))
     smooth_side = np.maximum(np.minimum(texture[a], texture[b]), max(floor, 0.1))
@@ -134,7 +150,24 @@ def group_rocks(
     same_texture = np.maximum(texture[a], texture[b]) < texture_ratio * smooth_side
     root = _components(n, a, b, (step < soil_edge) & same_texture & plain[a] & plain[b])
     area = np.bincount(root, weights=np.where(plain, cnt, 0.0), minlength=n)
-    rockish = plain & (root != np.argmax(area))
+    soil = plain & (root == np.argmax(area))
+    return SoilSplit(seg, a, b, step, c, cnt, plain, root, soil)
+
+
+def group_rocks(
+    split: SoilSplit,
+    dark: np.ndarray,
+    join_ratio: float,
+    enclose_fraction: float,
+    join_passes: int,
+    min_solidity: float,
+) -> np.ndarray:
+    """Return int32 rock-candidate labels (1..k, 0 elsewhere) for an image without XYZ
+    (rules 2-5 of the module docstring); ``dark`` per region as for :func:`find_soil`."""
+    seg, a, b, s, c, cnt, plain, root = (split.seg, split.a, split.b, split.step, split.length,
+                                         split.count, split.plain, split.root)
+    n = cnt.size
+    rockish = plain & ~split.soil
     # 2.-3. join pieces of one rock on the component graph
     both = rockish[a] & rockish[b]
     for _ in range(join_passes):

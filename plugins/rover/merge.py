@@ -14,6 +14,15 @@ plane is fitted to the points of its rectangle that the model calls ground (with
 ``ground_sigmas`` x its noise): among touching rocks the rectangle is mostly rock,
 and a plane through all of it (even refitted) stands on them, not on the ground.
 
+Beyond ``image_check_m`` stereo range noise grows as large as the rocks sought
+(Navcam: a 0.20 m baseline, 0.82 mrad pixels and ~0.3 px disparity error give
+~0.1 m at 10 m, growing with the square of range), so a range bump is kept only
+with an outline in the image: a rock's rim is an occluding edge, a noise bump on
+soil has none. The edge contrast is the 75th percentile of the image gradient
+magnitude (Gaussian, sigma 1 px) within 2 px of the footprint's boundary over
+the median gradient in a ring 4-8 px outside it; it must reach
+``min_edge_contrast``.
+
 Image objects (small candidates and shadows) take the
 plane-fit stage's elevation test. An object standing significantly above its
 surroundings (z >= ``min_z``) is part of a rock — a lit face, or a self-shadowed
@@ -49,6 +58,8 @@ class MergeParams:
     max_overlap: float = field(default=0.3, metadata={"help": "image candidate overlapping range ones more: dropped"})
     ground_sigmas: float = field(default=2.0, metadata={"help": "ground point: within this x noise of the scene ground"})
     min_band_m: float = field(default=0.005, metadata={"help": "ground point band: noise taken as at least this (m)"})
+    image_check_m: float = field(default=10.0, metadata={"help": "beyond this range a rock needs an image edge (m)"})
+    min_edge_contrast: float = field(default=2.5, metadata={"help": "image edge: rim gradient / surrounding gradient"})
 
 
 def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
@@ -65,6 +76,19 @@ def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
     keep |= small & ~resolvable & np.isfinite(z) & (z > 0) & state["contrast_ok"].values
     lab, _ = ndi.label(keep, structure=np.ones((3, 3)))
     return lab.astype(np.int32)
+
+
+def edge_contrast(grad: np.ndarray, labels: np.ndarray, k: int, sl: tuple[slice, slice]) -> float:
+    """Return the image edge contrast of rock ``k`` (dimensionless; see the module docstring):
+    rim gradient (75th percentile within 2 px of the outline) / median gradient 4-8 px outside."""
+    box = tuple(slice(max(s.start - 8, 0), min(s.stop + 8, n)) for s, n in zip(sl, labels.shape))
+    m = labels[box] == k
+    rim = ndi.binary_dilation(m, iterations=2) & ~ndi.binary_erosion(m, iterations=2)
+    ring = ndi.binary_dilation(m, iterations=8) & ~ndi.binary_dilation(m, iterations=4)
+    g = grad[box]
+    if not ring.any() or not rim.any():
+        return np.inf  # nothing to compare with (image edge): no evidence against
+    return float(np.percentile(g[rim], 75) / max(np.median(g[ring]), 0.3))
 
 
 def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
@@ -88,6 +112,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     scene_h = state["scene_height_m"].values if "scene_height_m" in state else None
     scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
     centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+    grad = ndi.gaussian_gradient_magnitude(state["image8"].values.astype(np.float32), 1.0) if "image8" in state else None
     keep_ids, methods, reliefs, ranges, planes = [], [], [], [], []
     for k, sl in enumerate(ndi.find_objects(combined), start=1):
         if sl is None:
@@ -108,6 +133,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         rng = float(np.linalg.norm(np.median(pts, axis=0) - centre))
         if rng > p.max_range_m:
             continue
+        if rng > p.image_check_m and grad is not None and edge_contrast(grad, combined, k, sl) < p.min_edge_contrast:
+            continue  # a far range bump without an outline in the image: stereo noise
         big = expanded_rect(sl, shape, p.expand)
         ground = xyz[big].reshape(-1, 3)
         if scene_h is not None:  # the scene ground model says which points are ground
@@ -146,7 +173,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.4",
+    version="1.5",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
