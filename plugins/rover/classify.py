@@ -26,7 +26,9 @@ Beyond the paper:
   ``soil_edge``, ``texture_ratio``, ``join_ratio``, ``enclose_fraction``, ``join_passes``,
   ``min_solidity``). Every resulting rock of any size is a candidate (no plane
   fit is possible) unless it shares most of its outline with sky (a bright patch
-  left inside the sky).
+  left inside the sky). With XYZ the same grouping runs too (``group_with_xyz``)
+  and is handed to merge as ``image_rocks``: candidates where range alone cannot
+  tell rocks from noise.
 """
 
 from __future__ import annotations
@@ -61,10 +63,11 @@ class ClassifyParams:
     image_only_filter: bool = field(default=True, metadata={"help": "no XYZ: group soil and rock pieces by boundaries"})
     soil_edge: float = field(default=3.0, metadata={"help": "image-only: soil boundary step (x the smoother side's texture) under this"})
     texture_ratio: float = field(default=3.0, metadata={"help": "image-only: soil regions' textures within this factor"})
-    join_ratio: float = field(default=0.7, metadata={"help": "image-only: join pieces across a step under this x their outline"})
+    join_ratio: float = field(default=0.7, metadata={"help": "image-only: join pieces across an edge under this x their outline"})
     enclose_fraction: float = field(default=0.4, metadata={"help": "image-only: piece sharing this much outline with one rock joins it"})
     join_passes: int = field(default=3, metadata={"help": "image-only: joining passes"})
     min_solidity: float = field(default=0.8, metadata={"help": "image-only: rock footprint area / convex hull area at least"})
+    group_with_xyz: bool = field(default=True, metadata={"help": "group image rocks with XYZ too (far-field candidates for merge)"})
 
 
 def _elevation(state: xr.Dataset, shape: tuple[int, int]) -> np.ndarray | None:
@@ -161,8 +164,8 @@ def _not_in_sky(lab: np.ndarray, sky: np.ndarray) -> np.ndarray:
 
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     """Add ``sky`` (bool), ``shadow`` (bool), ``small_cand`` (int32 labels 1..k, 0 none),
-    ``pf_objects`` (int32 labels of large objects and shadows for the plane fit) and
-    ``contrast_ok`` (bool)."""
+    ``pf_objects`` (int32 labels of large objects and shadows for the plane fit),
+    ``contrast_ok`` (bool) and, with XYZ, ``image_rocks`` (int32 labels grouped from the image)."""
     seg = state["segments"].values
     img8 = state["image8"].values
     n = int(seg.max()) + 1
@@ -183,13 +186,16 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     image_only = "xyz" not in state
     bg_mask = seg == background
     keep = _contrast_keep(seg, cand, bg_mask, img8, p)
-    if image_only and p.image_only_filter:
+    grouped = None
+    if p.image_only_filter and (image_only or p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
         split = find_soil(img8, seg, background, excluded, dark, p.soil_edge, p.texture_ratio)
-        small_lab = group_rocks(split, dark, p.join_ratio, p.enclose_fraction, p.join_passes, p.min_solidity)
-        small_lab = _not_in_sky(small_lab, sky_r[seg])
-    else:
-        small_lab = np.where(cand[seg], seg + 1, 0)
+        grouped = _not_in_sky(group_rocks(split, dark, p.join_ratio, p.enclose_fraction, p.join_passes,
+                                          p.min_solidity), sky_r[seg])
+    small_lab = grouped if image_only and grouped is not None else np.where(cand[seg], seg + 1, 0)
+    extra = {}
+    if grouped is not None and not image_only:
+        extra["image_rocks"] = (("y", "x"), grouped, {"description": "rocks grouped from the image alone"})
     pf = (large | shadow)[seg]
     return state.assign(
         sky=(("y", "x"), sky_r[seg], {"description": "sky (excluded)"}),
@@ -198,6 +204,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         small_cand=(("y", "x"), relabel_sequential(small_lab.astype(np.int32)), {"description": "small-rock candidates"}),
         pf_objects=(("y", "x"), relabel_sequential(np.where(pf, seg + 1, 0).astype(np.int32)),
                     {"description": "large objects and shadows for the plane fit"}),
+        **extra,
     ).assign_attrs(background_region=background)
 
 

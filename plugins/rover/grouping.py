@@ -19,8 +19,8 @@ holds for smooth synthetic soil and for pebbly real soil alike. Then:
    rounded rock whose rim happens to match the soil's brightness. The paper's largest region is not trusted alone: in low sun
    the largest region can be shadow.
 2. **Pieces of one rock** (lit face, shaded face, texture) are joined when the
-   step between them is under ``join_ratio`` x the stronger of their two outlines
-   elsewhere — a rock piece meets the soil with a step edge and its sibling piece
+   boundary strength between them is under ``join_ratio`` x the stronger of their
+   two outlines' mean strength elsewhere — a rock piece meets the soil with a step edge and its sibling piece
    with a much weaker one, whereas two touching rocks (or a rock and a patch of
    soil cut off between rocks) meet along an edge as strong as their outlines.
 3. A component sharing at least ``enclose_fraction`` of its outline with one
@@ -110,6 +110,7 @@ class SoilSplit:
     seg: np.ndarray  # int64 region labels 0..n-1
     a: np.ndarray  # adjacent region pairs a < b
     b: np.ndarray
+    strength: np.ndarray  # boundary strength per pair (grey levels / px)
     step: np.ndarray  # boundary step per pair (dimensionless)
     length: np.ndarray  # boundary length per pair (px)
     count: np.ndarray  # pixels per region
@@ -151,7 +152,7 @@ def find_soil(
     root = _components(n, a, b, (step < soil_edge) & same_texture & plain[a] & plain[b])
     area = np.bincount(root, weights=np.where(plain, cnt, 0.0), minlength=n)
     soil = plain & (root == np.argmax(area))
-    return SoilSplit(seg, a, b, step, c, cnt, plain, root, soil)
+    return SoilSplit(seg, a, b, s, step, c, cnt, plain, root, soil)
 
 
 def group_rocks(
@@ -164,7 +165,7 @@ def group_rocks(
 ) -> np.ndarray:
     """Return int32 rock-candidate labels (1..k, 0 elsewhere) for an image without XYZ
     (rules 2-5 of the module docstring); ``dark`` per region as for :func:`find_soil`."""
-    seg, a, b, s, c, cnt, plain, root = (split.seg, split.a, split.b, split.step, split.length,
+    seg, a, b, s, c, cnt, plain, root = (split.seg, split.a, split.b, split.strength, split.length,
                                          split.count, split.plain, split.root)
     n = cnt.size
     rockish = plain & ~split.soil

@@ -21,7 +21,10 @@ with an outline in the image: a rock's rim is an occluding edge, a noise bump on
 soil has none. The edge contrast is the 75th percentile of the image gradient
 magnitude (Gaussian, sigma 1 px) within 2 px of the footprint's boundary over
 the median gradient in a ring 4-8 px outside it; it must reach
-``min_edge_contrast``.
+``min_edge_contrast``. There, too, the rocks that classify grouped from the
+image alone (``image_rocks``, method ``image``) become candidates where no
+range or small candidate covers them, if their median height above the scene
+ground model is positive; the relief and range tests then apply as to any rock.
 
 Image objects (small candidates and shadows) take the
 plane-fit stage's elevation test. An object standing significantly above its
@@ -43,6 +46,7 @@ from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
+from rockcat.plugins.rover.regions import relabel_sequential
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,16 @@ def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
     return lab.astype(np.int32)
 
 
+def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice, slice]) -> bool:
+    """Return True when the footprint's median height above the scene ground model is
+    positive (or no model was made)."""
+    if scene_h is None:
+        return True
+    h = scene_h[sl][mask]
+    h = h[np.isfinite(h)]
+    return bool(h.size) and float(np.median(h)) > 0.0
+
+
 def edge_contrast(grad: np.ndarray, labels: np.ndarray, k: int, sl: tuple[slice, slice]) -> float:
     """Return the image edge contrast of rock ``k`` (dimensionless; see the module docstring):
     rim gradient (75th percentile within 2 px of the outline) / median gradient 4-8 px outside."""
@@ -106,6 +120,17 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         drop[0] = True
         small = np.where(drop[small] | (large > 0), 0, small)
     n_large = int(large.max())
+    n_small = int(small.max())
+    if "image_rocks" in state:  # far-field candidates from the image, where free
+        img = state["image_rocks"].values
+        taken = (large > 0) | (small > 0)
+        k_img = int(img.max())
+        area = np.bincount(img.ravel(), minlength=k_img + 1)
+        overlap = np.bincount(img[taken].ravel(), minlength=k_img + 1)
+        free = overlap <= p.max_overlap * np.maximum(area, 1)
+        free[0] = False
+        img = relabel_sequential(np.where(free[img] & ~taken, img, 0).astype(np.int32))
+        small = np.where(img > 0, img + n_small, small)
     combined = np.where(large > 0, large, np.where(small > 0, small + n_large, 0)).astype(np.int32)
     has_xyz = "xyz" in state
     xyz = state["xyz"].values if has_xyz else None
@@ -117,7 +142,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     for k, sl in enumerate(ndi.find_objects(combined), start=1):
         if sl is None:
             continue
-        method = "large" if k <= n_large else "small"
+        method = "large" if k <= n_large else ("small" if k <= n_large + n_small else "image")
         if not has_xyz:
             keep_ids.append(k)
             methods.append(method)
@@ -135,6 +160,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
             continue
         if rng > p.image_check_m and grad is not None and edge_contrast(grad, combined, k, sl) < p.min_edge_contrast:
             continue  # a far range bump without an outline in the image: stereo noise
+        if method == "image" and (rng <= p.image_check_m or not _above_ground(scene_h, combined[sl] == k, sl)):
+            continue  # near range tells by itself; a rock is not below the ground
         big = expanded_rect(sl, shape, p.expand)
         ground = xyz[big].reshape(-1, 3)
         if scene_h is not None:  # the scene ground model says which points are ground
@@ -173,7 +200,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.5",
+    version="1.6",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

@@ -16,6 +16,9 @@ from pathlib import Path
 from rockcat.errors import RockcatError
 
 DEFAULT_CATALOG = os.environ.get("ROCKCAT_CATALOG", "rockcat-catalog")
+# the temporary Prefect server would try to send usage telemetry (and log an error
+# on every offline run); set PREFECT_SERVER_ANALYTICS_ENABLED=true to allow it
+os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
 
 
 def _console():
