@@ -54,3 +54,22 @@ def test_sky_is_never_background_or_rock():
     assert st["sky"].values[:80].all() and not st["sky"].values[80:].any()
     assert st.attrs["background_region"] == 1  # the ground, not the (larger) sky
     assert st["small_cand"].values[:80].max() == 0
+
+
+def test_sky_below_missing_rows_beside_a_dark_hill():
+    # PDS frames can start with rows of missing data; a dark hillside also reaches the top
+    rng = np.random.default_rng(2)
+    img = 110 + rng.normal(0, 12, (200, 200))  # textured ground
+    seg = np.full((200, 200), 3)
+    img[6:60, 100:] = 225 + rng.normal(0, 0.5, (54, 100))  # smooth bright sky, upper right
+    seg[6:60, 100:] = 1
+    img[6:60, :100] = 80 + rng.normal(0, 2, (54, 100))  # a smooth dark hill, upper left
+    seg[6:60, :100] = 2
+    seg[:6] = 0  # missing rows
+    st = _state(np.clip(img, 0, 255), seg)
+    dn = st["image_dn"].values
+    dn[:6] = np.nan
+    st = classify.run(st, classify.ClassifyParams())
+    sky = st["sky"].values
+    assert sky[10:60, 100:].all()
+    assert not sky[10:60, :100].any() and not sky[:6].any() and not sky[60:].any()

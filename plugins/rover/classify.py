@@ -9,9 +9,10 @@ Beyond the paper:
 
 * **Sky** is found first and excluded, so that neither sky nor "background = sky"
   ever happens. A region is sky when it is connected to the top edge through sky
-  regions, is smooth (mean 5x5 local std under max(``sky_max_texture``, ``sky_texture_ratio`` x
+  regions (the top edge being each column's first valid pixel), is smooth (mean 5x5 local std under max(``sky_max_texture``, ``sky_texture_ratio`` x
   the median local std of the scene's ground, i.e. of pixels 5 deg below the horizon) —
-  the 8-bit stretch scales sensor noise differently per image), is not darker
+  the 8-bit stretch scales sensor noise differently per image), is brighter than
+  the median of the ground 5 deg below the horizon and, all together, not darker
   than the ground background, and — when known — lies above ``sky_min_elevation_deg``
   (camera model in the local-level frame) and has no XYZ (null fraction above
   ``sky_min_null_fraction``). Rocks that matter lie well below the horizon: at 30 m
@@ -84,12 +85,18 @@ def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, elev: np.
          p: ClassifyParams) -> np.ndarray:
     """Return a boolean per-region array: True for sky regions."""
     cnt, mean, _ = region_stats(seg, img8, n)
-    lstd = local_std(img8)
+    valid = np.isfinite(state["image_dn"].values)
+    lstd = local_std(img8, valid=valid)
     _, texture, _ = region_stats(seg, lstd, n)
     below = np.ones(seg.shape, bool) if elev is None else elev < p.sky_min_elevation_deg - 5.0  # clearly ground
     # smooth relative to this scene's own ground (the 8-bit stretch scales the noise)
     ground_tex = float(np.median(lstd[below])) if below.any() else 0.0
     ok = texture < max(p.sky_max_texture, p.sky_texture_ratio * ground_tex)
+    _, invalid_frac, _ = region_stats(seg, (~valid).astype(np.float32), n)
+    ok &= invalid_frac <= 0.5  # missing data is neither sky nor ground
+    ground_px = below & valid
+    if ground_px.any():  # the sky is brighter than the ground below the horizon
+        ok &= mean > float(np.median(img8[ground_px]))
     if elev is not None:
         # the mean elevation per region is enough here (a median would need sorting)
         _, mean_elev, _ = region_stats(seg, elev, n)
@@ -101,7 +108,11 @@ def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, elev: np.
     # grow from the top edge through qualifying, adjacent regions
     a, b = adjacency(seg)
     sky = np.zeros(n, bool)
-    frontier = [int(r) for r in np.unique(seg[0]) if ok[r]]
+    # the top edge of the picture: the first valid pixel of every column (PDS images
+    # can carry rows of missing data along their top)
+    first = np.argmax(valid, axis=0)
+    top = seg[first[valid.any(axis=0)], np.flatnonzero(valid.any(axis=0))]
+    frontier = [int(r) for r in np.unique(np.r_[seg[0], top]) if ok[r]]
     sky[frontier] = True
     nbrs: dict[int, list[int]] = {}
     for i, j in zip(a.tolist(), b.tolist()):
@@ -211,7 +222,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.2",
+    version="1.3",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",

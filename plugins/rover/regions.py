@@ -30,11 +30,18 @@ def adjacency(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a[order], b[order]
 
 
-def local_std(img: np.ndarray, size: int = 5) -> np.ndarray:
-    """Return the standard deviation of ``img`` in a ``size`` x ``size`` window."""
+def local_std(img: np.ndarray, size: int = 5, valid: np.ndarray | None = None) -> np.ndarray:
+    """Return the standard deviation of ``img`` in a ``size`` x ``size`` window, over the
+    ``valid`` pixels only when a mask is given (missing data is not texture)."""
     f = img.astype(np.float64)
-    m = ndi.uniform_filter(f, size)
-    m2 = ndi.uniform_filter(f * f, size)
+    if valid is None:
+        m = ndi.uniform_filter(f, size)
+        m2 = ndi.uniform_filter(f * f, size)
+    else:
+        w = ndi.uniform_filter(valid.astype(np.float64), size)
+        fv = np.where(valid, f, 0.0)
+        m = ndi.uniform_filter(fv, size) / np.maximum(w, 1e-9)
+        m2 = ndi.uniform_filter(fv * fv, size) / np.maximum(w, 1e-9)
     return np.sqrt(np.maximum(m2 - m * m, 0))
 
 
