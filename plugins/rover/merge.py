@@ -5,9 +5,12 @@ one wins (Gor et al.). With XYZ, every rock then gets its own local ground plane
 (its rectangle expanded twice, refitted under the plane, moved to the median height)
 and is dropped when its
 centroid is more than ``max_range_m`` from the camera centre (CAHV C, same frame as
-the XYZ) or the height difference inside it (98th minus 2nd percentile of the
-heights above that plane of its points and of a 2-pixel rim, so that its base is
-included) is under ``min_relief_m``.
+the XYZ) or the height difference inside it (the 99.5th minus the 0.5th
+percentile of the heights above that plane of its points and of a 2-pixel rim,
+so that its base is included; ``relief_percentile`` = 0 is the plain maximum minus
+minimum, the percentiles only shed stereo blunders) is under ``min_relief_m``.
+(Session 2 used the 98th/2nd percentiles: they shaved rocks 5-6 cm high under the
+5 cm cut; with 0.5 seed-1 F1 0.764 -> 0.778, held-out 0.697 -> 0.705.)
 
 Beyond the paper, with XYZ: where plane-fit ran the scene ground model, a rock's
 plane is fitted to the points of its rectangle that the model calls ground (within
@@ -55,6 +58,7 @@ class MergeParams:
 
     max_range_m: float = field(default=30.0, metadata={"help": "drop rocks farther from the camera (m)"})
     min_relief_m: float = field(default=0.05, metadata={"help": "drop rocks with a smaller height difference (m)"})
+    relief_percentile: float = field(default=0.5, metadata={"help": "height difference: (100 - p)th minus p-th percentile"})
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor for a rock's ground plane"})
     refits: int = field(default=3, metadata={"help": "ground refits under the plane"})
     min_points: int = field(default=10, metadata={"help": "valid XYZ points a rock needs"})
@@ -177,7 +181,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         rim = ndi.binary_dilation(combined[rim_sl] == k, iterations=2)
         rim_pts = xyz[rim_sl][rim]
         h = height_above(rim_pts[np.isfinite(rim_pts).all(axis=1)], coef)
-        relief = float(np.percentile(h, 98) - np.percentile(h, 2))
+        relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
         if relief < p.min_relief_m:
             continue
         keep_ids.append(k)
@@ -200,7 +204,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.6",
+    version="1.7",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
