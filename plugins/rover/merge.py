@@ -17,6 +17,12 @@ plane is fitted to the points of its rectangle that the model calls ground (with
 ``ground_sigmas`` x its noise): among touching rocks the rectangle is mostly rock,
 and a plane through all of it (even refitted) stands on them, not on the ground.
 
+Where plane-fit ran the scene ground model, every candidate is first cut to the
+part the model calls raised (``trim_to_raised``): a targeted plane fitted under a
+shadow or among large rocks can tilt, so that its component runs on over soil or
+into a neighbour; the scene model, fitted over the whole scene, says which of its
+pixels stand above the ground.
+
 Beyond ``image_check_m`` stereo range noise grows as large as the rocks sought
 (Navcam: a 0.20 m baseline, 0.82 mrad pixels and ~0.3 px disparity error give
 ~0.1 m at 10 m, growing with the square of range), so a range bump is kept only
@@ -59,6 +65,9 @@ class MergeParams:
     max_range_m: float = field(default=30.0, metadata={"help": "drop rocks farther from the camera (m)"})
     min_relief_m: float = field(default=0.05, metadata={"help": "drop rocks with a smaller height difference (m)"})
     relief_percentile: float = field(default=0.5, metadata={"help": "height difference: (100 - p)th minus p-th percentile"})
+    trim_sigmas: float = field(default=2.0, metadata={"help": "cut candidates to pixels this x noise above the scene ground (0: off)"})
+    trim_min_m: float = field(default=0.02, metadata={"help": "trim: raised means at least this above the scene ground (m)"})
+    trim_keep: float = field(default=0.2, metadata={"help": "trim: only when at least this share of the footprint is raised"})
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor for a rock's ground plane"})
     refits: int = field(default=3, metadata={"help": "ground refits under the plane"})
     min_points: int = field(default=10, metadata={"help": "valid XYZ points a rock needs"})
@@ -84,6 +93,30 @@ def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
     keep |= small & ~resolvable & np.isfinite(z) & (z > 0) & state["contrast_ok"].values
     lab, _ = ndi.label(keep, structure=np.ones((3, 3)))
     return lab.astype(np.int32)
+
+
+def trim_to_raised(labels: np.ndarray, scene_h: np.ndarray, scene_n: np.ndarray, p: MergeParams) -> np.ndarray:
+    """Return ``labels`` with each candidate cut to its part the scene ground model calls
+    raised (height above the model > max(``trim_min_m``, ``trim_sigmas`` x its noise)):
+    the largest 8-connected raised piece grown by one pixel, inside the footprint. A
+    candidate less than ``trim_keep`` raised is left whole (the tests decide)."""
+    noise = np.where(np.isfinite(scene_n), scene_n, np.inf)
+    raised = np.isfinite(scene_h) & (scene_h > np.maximum(p.trim_min_m, p.trim_sigmas * noise))
+    out = labels.copy()
+    for k, sl in enumerate(ndi.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        m = labels[sl] == k
+        r = m & raised[sl]
+        n_r = int(r.sum())
+        if n_r == int(m.sum()) or n_r < p.trim_keep * m.sum():
+            continue
+        pieces, _ = ndi.label(r, structure=np.ones((3, 3)))
+        biggest = pieces == np.argmax(np.bincount(pieces[pieces > 0]))
+        keep = ndi.binary_dilation(biggest) & m
+        sub = out[sl]
+        sub[m & ~keep] = 0
+    return out
 
 
 def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice, slice]) -> bool:
@@ -140,6 +173,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     xyz = state["xyz"].values if has_xyz else None
     scene_h = state["scene_height_m"].values if "scene_height_m" in state else None
     scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
+    if scene_h is not None and p.trim_sigmas > 0:
+        combined = trim_to_raised(combined, scene_h, scene_n, p)
     centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
     grad = ndi.gaussian_gradient_magnitude(state["image8"].values.astype(np.float32), 1.0) if "image8" in state else None
     keep_ids, methods, reliefs, ranges, planes = [], [], [], [], []
@@ -204,7 +239,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.7",
+    version="1.8",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
