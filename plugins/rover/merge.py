@@ -23,6 +23,10 @@ shadow or among large rocks can tilt, so that its component runs on over soil or
 into a neighbour; the scene model, fitted over the whole scene, says which of its
 pixels stand above the ground.
 
+Touching rocks that one hides part of the other meet at an occluding edge, where
+the range jumps between neighbouring pixels while the heights may not dip at all;
+candidates are split there (``split_at_occlusions``).
+
 Beyond ``image_check_m`` stereo range noise grows as large as the rocks sought
 (Navcam: a 0.20 m baseline, 0.82 mrad pixels and ~0.3 px disparity error give
 ~0.1 m at 10 m, growing with the square of range), so a range bump is kept only
@@ -52,6 +56,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 from scipy import ndimage as ndi
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
@@ -68,6 +74,11 @@ class MergeParams:
     trim_sigmas: float = field(default=2.0, metadata={"help": "cut candidates to pixels this x noise above the scene ground (0: off)"})
     trim_min_m: float = field(default=0.02, metadata={"help": "trim: raised means at least this above the scene ground (m)"})
     trim_keep: float = field(default=0.2, metadata={"help": "trim: only when at least this share of the footprint is raised"})
+    occlusion_jump: float = field(default=0.01, metadata={"help": "split where neighbours' ranges differ by this x range (0: off)"})
+    occlusion_min_m: float = field(default=0.03, metadata={"help": "occlusion split: range jump at least (m)"})
+    occlusion_max_m: float = field(default=10.0, metadata={"help": "occlusion split: candidates up to this range (m)"})
+    min_piece_px: int = field(default=30, metadata={"help": "occlusion split: smallest piece (px)"})
+    min_piece_share: float = field(default=0.15, metadata={"help": "occlusion split: smallest piece (share of the candidate)"})
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor for a rock's ground plane"})
     refits: int = field(default=3, metadata={"help": "ground refits under the plane"})
     min_points: int = field(default=10, metadata={"help": "valid XYZ points a rock needs"})
@@ -117,6 +128,55 @@ def trim_to_raised(labels: np.ndarray, scene_h: np.ndarray, scene_n: np.ndarray,
         sub = out[sl]
         sub[m & ~keep] = 0
     return out
+
+
+def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> tuple[np.ndarray, dict[int, int]]:
+    """Return ``labels`` with candidates split where the range jumps between neighbouring
+    pixels (an occluding edge: a nearer rock in front of another, or of the ground behind),
+    and the candidate each new label was cut from.
+
+    Two 4-neighbours are on one surface unless their ranges differ by more than
+    max(``occlusion_min_m``, ``occlusion_jump`` x range); pieces of a candidate joined
+    through such links that hold at least ``min_piece_px`` pixels and ``min_piece_share``
+    of it become candidates, every other pixel going to the nearest of them. Only
+    candidates within ``occlusion_max_m`` (median range): farther, the ground itself is
+    seen so obliquely that neighbouring rows differ by about 1 % of the range.
+    """
+    out = labels.copy()
+    nxt = int(labels.max()) + 1
+    parent: dict[int, int] = {}
+    for k, sl in enumerate(ndi.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        m = labels[sl] == k
+        r = rng[sl]
+        ok = m & np.isfinite(r)
+        if ok.sum() < 2 * p.min_piece_px or np.median(r[ok]) > p.occlusion_max_m:
+            continue
+        h, w = m.shape
+        idx = np.arange(h * w).reshape(h, w)
+        src, dst = [], []
+        for a, b in ((np.s_[:, :-1], np.s_[:, 1:]), (np.s_[:-1, :], np.s_[1:, :])):
+            near = np.minimum(r[a], r[b])
+            same = ok[a] & ok[b] & (np.abs(r[a] - r[b]) <= np.maximum(p.occlusion_min_m, p.occlusion_jump * near))
+            src.append(idx[a][same])
+            dst.append(idx[b][same])
+        src_a, dst_a = np.concatenate(src), np.concatenate(dst)
+        graph = coo_matrix((np.ones(src_a.size), (src_a, dst_a)), shape=(h * w, h * w))
+        piece = connected_components(graph, directed=False)[1].reshape(h, w)
+        ids, counts = np.unique(piece[ok], return_counts=True)
+        big = ids[(counts >= p.min_piece_px) & (counts >= p.min_piece_share * ok.sum())]
+        if big.size < 2:
+            continue
+        seeds = np.where(ok & np.isin(piece, big), piece + 1, 0)
+        _, (ri, ci) = ndi.distance_transform_edt(seeds == 0, return_indices=True)
+        nearest = seeds[ri, ci]
+        sub = out[sl]
+        for b in big[1:]:
+            sub[m & (nearest == b + 1)] = nxt
+            parent[nxt] = k
+            nxt += 1
+    return out, parent
 
 
 def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice, slice]) -> bool:
@@ -175,13 +235,19 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
     if scene_h is not None and p.trim_sigmas > 0:
         combined = trim_to_raised(combined, scene_h, scene_n, p)
+    if has_xyz and p.occlusion_jump > 0:
+        centre_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+        combined, cut_from = split_at_occlusions(combined, np.linalg.norm(xyz - centre_c, axis=-1), p)
+    else:
+        cut_from = {}
     centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
     grad = ndi.gaussian_gradient_magnitude(state["image8"].values.astype(np.float32), 1.0) if "image8" in state else None
     keep_ids, methods, reliefs, ranges, planes = [], [], [], [], []
     for k, sl in enumerate(ndi.find_objects(combined), start=1):
         if sl is None:
             continue
-        method = "large" if k <= n_large else ("small" if k <= n_large + n_small else "image")
+        origin = cut_from.get(k, k)
+        method = "large" if origin <= n_large else ("small" if origin <= n_large + n_small else "image")
         if not has_xyz:
             keep_ids.append(k)
             methods.append(method)
@@ -239,7 +305,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.8",
+    version="1.9",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
