@@ -118,10 +118,6 @@ class SoilSplit:
     root: np.ndarray  # per region: component after the soil flood
     soil: np.ndarray  # per region: part of the soil component
 
-    def soil_mask(self) -> np.ndarray:
-        """Return the per-pixel soil mask (bool)."""
-        return self.soil[self.seg]
-
 
 def find_soil(
     img8: np.ndarray,
