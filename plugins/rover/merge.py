@@ -23,6 +23,13 @@ shadow or among large rocks can tilt, so that its component runs on over soil or
 into a neighbour; the scene model, fitted over the whole scene, says which of its
 pixels stand above the ground.
 
+A rock is also a compact protrusion: its top (95th percentile height above its
+plane) must be at least ``min_top_aspect`` x its extent across the line of sight,
+the test plane-fit applies to scene-model components (rocks stand about half their
+diameter high, Golombek et al. 2003) — next to large boulders the scene model can
+sit a few centimetres low, and a targeted plane then leaves a wide low sheet of
+soil that passes the 5 cm relief cut.
+
 Touching rocks that one hides part of the other meet at an occluding edge, where
 the range jumps between neighbouring pixels while the heights may not dip at all;
 candidates are split there (``split_at_occlusions``).
@@ -61,6 +68,7 @@ from scipy.sparse.csgraph import connected_components
 
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
+from rockcat.plugins.rover.planefit import across_extent
 from rockcat.plugins.rover.regions import relabel_sequential
 
 
@@ -74,6 +82,7 @@ class MergeParams:
     trim_sigmas: float = field(default=2.0, metadata={"help": "cut candidates to pixels this x noise above the scene ground (0: off)"})
     trim_min_m: float = field(default=0.02, metadata={"help": "trim: raised means at least this above the scene ground (m)"})
     trim_keep: float = field(default=0.2, metadata={"help": "trim: only when at least this share of the footprint is raised"})
+    min_top_aspect: float = field(default=0.2, metadata={"help": "rock top >= this x its width across the line of sight (0: off)"})
     occlusion_jump: float = field(default=0.01, metadata={"help": "split where neighbours' ranges differ by this x range (0: off)"})
     occlusion_min_m: float = field(default=0.03, metadata={"help": "occlusion split: range jump at least (m)"})
     occlusion_max_m: float = field(default=10.0, metadata={"help": "occlusion split: candidates up to this range (m)"})
@@ -177,6 +186,13 @@ def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> 
             parent[nxt] = k
             nxt += 1
     return out, parent
+
+
+def _stands_out(pts: np.ndarray, coef, centre: np.ndarray, min_top_aspect: float) -> bool:
+    """Return True when the rock's top (95th percentile height of its points above its
+    plane, m) is at least ``min_top_aspect`` x its extent across the line of sight (m)."""
+    top = float(np.percentile(height_above(pts, coef), 95))
+    return top >= min_top_aspect * across_extent(pts, centre)
 
 
 def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice, slice]) -> bool:
@@ -285,6 +301,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
         if relief < p.min_relief_m:
             continue
+        if p.min_top_aspect > 0 and not _stands_out(pts, coef, centre, p.min_top_aspect):
+            continue  # a low sheet (soil the local plane missed), not a rock
         keep_ids.append(k)
         methods.append(method)
         reliefs.append(relief)
@@ -305,7 +323,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.9",
+    version="1.10",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

@@ -146,7 +146,7 @@ def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: i
     return parts if len(parts) > 1 else [comp]
 
 
-def _extent(pts: np.ndarray, camera_c: np.ndarray) -> float:
+def across_extent(pts: np.ndarray, camera_c: np.ndarray) -> float:
     """Width (m) of a rock's points across the line of sight: the 2-98 % range of their
     horizontal positions perpendicular to the camera-to-rock direction. Stereo range
     error lies along the line of sight (tens of centimetres at 15 m) and mixed pixels
@@ -231,7 +231,7 @@ def _components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable):
             se = max(sigma, 1e-3) / np.sqrt(max(oh.size / p.corr_px, 1.0))
             pts = xyz[sl][own_full]
             pts = pts[np.isfinite(pts).all(axis=1)]
-            span = _extent(pts, camera_c)
+            span = across_extent(pts, camera_c)
             rise = float(np.mean(oh) - np.median(ring))
             # a rock is a compact protrusion: its mean rise is a fair part of its width
             z = rise / se if rise >= p.min_aspect * span else min(rise / se, 0.0)
@@ -259,7 +259,7 @@ def _scene_ground(xyz, excluded, camera_c, gm: GroundModel, shape, p):
     for rr, cc in _hysteresis(hz, thresh, low, excluded | ~ok, full, shape, p):
         pts = xyz[rr, cc]
         pts = pts[np.isfinite(pts).all(axis=1)]
-        span = _extent(pts, camera_c)
+        span = across_extent(pts, camera_c)
         if span > p.max_rock_m or float(np.percentile(h[rr, cc], 95)) < p.min_top_aspect * span:
             continue  # a ridge or a terrain swell, not a compact protrusion
         yield full, rr, cc, h
