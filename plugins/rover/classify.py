@@ -64,7 +64,7 @@ class ClassifyParams:
     image_only_filter: bool = field(default=True, metadata={"help": "no XYZ: group soil and rock pieces by boundaries"})
     soil_edge: float = field(default=3.0, metadata={"help": "image-only: soil boundary step (x the smoother side's texture) under this"})
     texture_ratio: float = field(default=3.0, metadata={"help": "image-only: soil regions' textures within this factor"})
-    join_ratio: float = field(default=0.7, metadata={"help": "image-only: join pieces across an edge under this x their outline"})
+    join_ratio: float = field(default=0.5, metadata={"help": "image-only: join pieces across an edge under this x their outline"})
     enclose_fraction: float = field(default=0.4, metadata={"help": "image-only: piece sharing this much outline with one rock joins it"})
     join_passes: int = field(default=3, metadata={"help": "image-only: joining passes"})
     min_solidity: float = field(default=0.8, metadata={"help": "image-only: rock footprint area / convex hull area at least"})
@@ -222,7 +222,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.3",
+    version="1.4",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",
