@@ -26,6 +26,9 @@ def prefect_api(tmp_path_factory):
     os.environ["PREFECT_HOME"] = str(home)
     with temporary_settings(updates={PREFECT_API_URL: server.url}):
         yield server
+        from prefect.logging.handlers import APILogHandler
+
+        APILogHandler().flush()  # send queued flow-run logs while the server still runs
     server.stop()
 
 
