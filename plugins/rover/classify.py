@@ -44,7 +44,7 @@ from scipy import ndimage as ndi
 from rockcat.camera import CAHV, elevation_map
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.grouping import find_soil, group_rocks
-from rockcat.plugins.rover.regions import adjacency, local_std, region_stats, relabel_sequential
+from rockcat.plugins.rover.regions import adjacency, image_gradient, local_std, region_stats, relabel_sequential
 
 
 @dataclass(frozen=True)
@@ -82,17 +82,16 @@ def _elevation(state: xr.Dataset, shape: tuple[int, int]) -> np.ndarray | None:
 
 
 def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, elev: np.ndarray | None,
-         p: ClassifyParams) -> np.ndarray:
-    """Return a boolean per-region array: True for sky regions."""
+         valid: np.ndarray, invalid_frac: np.ndarray, p: ClassifyParams) -> np.ndarray:
+    """Return a boolean per-region array: True for sky regions (``valid``: pixels with
+    data; ``invalid_frac``: per region, the share without)."""
     cnt, mean, _ = region_stats(seg, img8, n)
-    valid = np.isfinite(state["image_dn"].values)
-    lstd = local_std(img8, valid=valid)
+    lstd = local_std(img8, valid)
     _, texture, _ = region_stats(seg, lstd, n)
     below = np.ones(seg.shape, bool) if elev is None else elev < p.sky_min_elevation_deg - 5.0  # clearly ground
     # smooth relative to this scene's own ground (the 8-bit stretch scales the noise)
     ground_tex = float(np.median(lstd[below])) if below.any() else 0.0
     ok = texture < max(p.sky_max_texture, p.sky_texture_ratio * ground_tex)
-    _, invalid_frac, _ = region_stats(seg, (~valid).astype(np.float32), n)
     ok &= invalid_frac <= 0.5  # missing data is neither sky nor ground
     ground_px = below & valid
     if ground_px.any():  # the sky is brighter than the ground below the horizon
@@ -176,14 +175,15 @@ def _not_in_sky(lab: np.ndarray, sky: np.ndarray) -> np.ndarray:
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     """Add ``sky`` (bool), ``shadow`` (bool), ``small_cand`` (int32 labels 1..k, 0 none),
     ``pf_objects`` (int32 labels of large objects and shadows for the plane fit),
-    ``contrast_ok`` (bool) and, with XYZ, ``image_rocks`` (int32 labels grouped from the image)."""
+    ``contrast_ok`` (bool), ``image_gradient`` (float, grey levels per pixel) and, with
+    XYZ, ``image_rocks`` (int32 labels grouped from the image)."""
     seg = state["segments"].values
     img8 = state["image8"].values
     n = int(seg.max()) + 1
     elev = _elevation(state, seg.shape)
-    sky_r = _sky(state, seg, n, img8, elev, p) if p.detect_sky else np.zeros(n, bool)
     valid = np.isfinite(state["image_dn"].values)
     _, invalid_frac, _ = region_stats(seg, (~valid).astype(np.float32), n)
+    sky_r = _sky(state, seg, n, img8, elev, valid, invalid_frac, p) if p.detect_sky else np.zeros(n, bool)
     excluded = sky_r | (invalid_frac > 0.5)
     cnt, mean, std = region_stats(seg, img8, n)
     area = np.where(excluded, -1, cnt)
@@ -197,10 +197,11 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     image_only = "xyz" not in state
     bg_mask = seg == background
     keep = _contrast_keep(seg, cand, bg_mask, img8, p)
+    grad = image_gradient(img8)
     grouped = None
     if p.image_only_filter and (image_only or p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
-        split = find_soil(img8, seg, background, excluded, dark, p.soil_edge, p.texture_ratio)
+        split = find_soil(grad, seg, background, excluded, dark, p.soil_edge, p.texture_ratio)
         grouped = _not_in_sky(group_rocks(split, dark, p.join_ratio, p.enclose_fraction, p.join_passes,
                                           p.min_solidity), sky_r[seg])
     small_lab = grouped if image_only and grouped is not None else np.where(cand[seg], seg + 1, 0)
@@ -215,6 +216,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         small_cand=(("y", "x"), relabel_sequential(small_lab.astype(np.int32)), {"description": "small-rock candidates"}),
         pf_objects=(("y", "x"), relabel_sequential(np.where(pf, seg + 1, 0).astype(np.int32)),
                     {"description": "large objects and shadows for the plane fit"}),
+        image_gradient=(("y", "x"), grad, {"units": "grey levels / px", "description": "Gaussian gradient (sigma 1 px)"}),
         **extra,
     ).assign_attrs(background_region=background)
 

@@ -120,7 +120,7 @@ class SoilSplit:
 
 
 def find_soil(
-    img8: np.ndarray,
+    g: np.ndarray,
     seg: np.ndarray,
     background: int,
     excluded: np.ndarray,
@@ -130,13 +130,12 @@ def find_soil(
 ) -> SoilSplit:
     """Return the soil split of an image (rule 1 of the module docstring).
 
-    ``seg`` are the segment labels 0..n-1, ``background`` the paper's background
-    region, ``excluded`` (per region) sky and invalid regions, ``dark`` (per
-    region) the dark, uniform regions.
+    ``g`` is the image gradient (``regions.image_gradient``), ``seg`` the segment labels
+    0..n-1, ``background`` the paper's background region, ``excluded`` (per region)
+    sky and invalid regions, ``dark`` (per region) the dark, uniform regions.
     """
     seg = seg.astype(np.int64)
     n = int(seg.max()) + 1
-    g = ndi.gaussian_gradient_magnitude(img8.astype(np.float64), 1.0)
     a, b, s, c = boundary_strength(seg, g)
     cnt = np.bincount(seg.ravel(), minlength=n).astype(np.float64)
     plain = ~excluded & ~dark

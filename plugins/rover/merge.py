@@ -68,8 +68,8 @@ from scipy.sparse.csgraph import connected_components
 
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
-from rockcat.plugins.rover.planefit import across_extent
-from rockcat.plugins.rover.regions import relabel_sequential
+from rockcat.plugins.rover.planefit import protrudes
+from rockcat.plugins.rover.regions import image_gradient, relabel_sequential
 
 
 @dataclass(frozen=True)
@@ -188,13 +188,6 @@ def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> 
     return out, parent
 
 
-def _stands_out(pts: np.ndarray, coef, centre: np.ndarray, min_top_aspect: float) -> bool:
-    """Return True when the rock's top (95th percentile height of its points above its
-    plane, m) is at least ``min_top_aspect`` x its extent across the line of sight (m)."""
-    top = float(np.percentile(height_above(pts, coef), 95))
-    return top >= min_top_aspect * across_extent(pts, centre)
-
-
 def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice, slice]) -> bool:
     """Return True when the footprint's median height above the scene ground model is
     positive (or no model was made)."""
@@ -251,13 +244,16 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
     if scene_h is not None and p.trim_sigmas > 0:
         combined = trim_to_raised(combined, scene_h, scene_n, p)
-    if has_xyz and p.occlusion_jump > 0:
-        centre_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
-        combined, cut_from = split_at_occlusions(combined, np.linalg.norm(xyz - centre_c, axis=-1), p)
-    else:
-        cut_from = {}
     centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
-    grad = ndi.gaussian_gradient_magnitude(state["image8"].values.astype(np.float32), 1.0) if "image8" in state else None
+    cut_from: dict[int, int] = {}
+    if has_xyz and p.occlusion_jump > 0:
+        combined, cut_from = split_at_occlusions(combined, np.linalg.norm(xyz - centre, axis=-1), p)
+    if not has_xyz:
+        grad = None
+    elif "image_gradient" in state:  # classify's
+        grad = state["image_gradient"].values
+    else:
+        grad = image_gradient(state["image8"].values) if "image8" in state else None
     keep_ids, methods, reliefs, ranges, planes = [], [], [], [], []
     for k, sl in enumerate(ndi.find_objects(combined), start=1):
         if sl is None:
@@ -281,7 +277,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
             continue
         if rng > p.image_check_m and grad is not None and edge_contrast(grad, combined, k, sl) < p.min_edge_contrast:
             continue  # a far range bump without an outline in the image: stereo noise
-        if method == "image" and (rng <= p.image_check_m or not _above_ground(scene_h, combined[sl] == k, sl)):
+        if method == "image" and (rng <= p.image_check_m or not _above_ground(scene_h, mask, sl)):
             continue  # near range tells by itself; a rock is not below the ground
         big = expanded_rect(sl, shape, p.expand)
         ground = xyz[big].reshape(-1, 3)
@@ -301,7 +297,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
         if relief < p.min_relief_m:
             continue
-        if p.min_top_aspect > 0 and not _stands_out(pts, coef, centre, p.min_top_aspect):
+        if p.min_top_aspect > 0 and not protrudes(height_above(pts, coef), pts, centre, p.min_top_aspect):
             continue  # a low sheet (soil the local plane missed), not a rock
         keep_ids.append(k)
         methods.append(method)

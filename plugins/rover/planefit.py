@@ -157,6 +157,16 @@ def across_extent(pts: np.ndarray, camera_c: np.ndarray) -> float:
     return float(_extent_across(np.ascontiguousarray(pts[:, :2], dtype=np.float64), c[0], c[1]))
 
 
+def protrudes(heights: np.ndarray, pts: np.ndarray, camera_c: np.ndarray, min_top_aspect: float,
+              max_width_m: float = np.inf) -> bool:
+    """Return True when points with these heights (m) form a compact protrusion: their
+    top (95th percentile height) at least ``min_top_aspect`` x their width across the
+    line of sight, and that width at most ``max_width_m`` (rocks stand about half their
+    diameter high, Golombek et al. 2003; a swell or a ridge does not)."""
+    span = across_extent(pts, camera_c)
+    return span <= max_width_m and float(np.percentile(heights, 95)) >= min_top_aspect * span
+
+
 @nb.njit(cache=True)
 def _extent_across(xy, cx, cy):
     dx = np.median(xy[:, 0]) - cx
@@ -259,10 +269,8 @@ def _scene_ground(xyz, excluded, camera_c, gm: GroundModel, shape, p):
     for rr, cc in _hysteresis(hz, thresh, low, excluded | ~ok, full, shape, p):
         pts = xyz[rr, cc]
         pts = pts[np.isfinite(pts).all(axis=1)]
-        span = across_extent(pts, camera_c)
-        if span > p.max_rock_m or float(np.percentile(h[rr, cc], 95)) < p.min_top_aspect * span:
-            continue  # a ridge or a terrain swell, not a compact protrusion
-        yield full, rr, cc, h
+        if protrudes(h[rr, cc], pts, camera_c, p.min_top_aspect, p.max_rock_m):  # else a ridge or a swell
+            yield full, rr, cc, h
 
 
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:

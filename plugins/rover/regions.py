@@ -30,19 +30,21 @@ def adjacency(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a[order], b[order]
 
 
-def local_std(img: np.ndarray, size: int = 5, valid: np.ndarray | None = None) -> np.ndarray:
-    """Return the standard deviation of ``img`` in a ``size`` x ``size`` window, over the
-    ``valid`` pixels only when a mask is given (missing data is not texture)."""
-    f = img.astype(np.float64)
-    if valid is None:
-        m = ndi.uniform_filter(f, size)
-        m2 = ndi.uniform_filter(f * f, size)
-    else:
-        w = ndi.uniform_filter(valid.astype(np.float64), size)
-        fv = np.where(valid, f, 0.0)
-        m = ndi.uniform_filter(fv, size) / np.maximum(w, 1e-9)
-        m2 = ndi.uniform_filter(fv * fv, size) / np.maximum(w, 1e-9)
+def local_std(img: np.ndarray, valid: np.ndarray, size: int = 5) -> np.ndarray:
+    """Return the standard deviation of ``img`` in a ``size`` x ``size`` window over the
+    ``valid`` pixels only (missing data is not texture)."""
+    f = np.where(valid, img.astype(np.float64), 0.0)
+    w = np.maximum(ndi.uniform_filter(valid.astype(np.float64), size), 1e-9)
+    m = ndi.uniform_filter(f, size) / w
+    m2 = ndi.uniform_filter(f * f, size) / w
     return np.sqrt(np.maximum(m2 - m * m, 0))
+
+
+def image_gradient(img8: np.ndarray) -> np.ndarray:
+    """Return the Gaussian gradient magnitude (sigma 1 px) of the 8-bit image, in grey
+    levels per pixel: the edge measure of the image-only grouping and of merge's
+    far-field edge test."""
+    return ndi.gaussian_gradient_magnitude(img8.astype(np.float64), 1.0)
 
 
 def relabel_sequential(mask_labels: np.ndarray) -> np.ndarray:
