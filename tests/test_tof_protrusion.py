@@ -6,13 +6,18 @@ from scipy.spatial import cKDTree
 from rockcat.plugins.tof.classify import protrusion
 
 
-def _plane_with_dome(height: float, radius: float = 0.25, tilt: float = 0.3):
-    """A tilted plane sampled every 2 cm with a dome of ``height`` m (radius m) on it;
-    returns points, the dome's point indices and the plane's up normal."""
-    g = np.arange(-0.8, 0.8, 0.02)
+def _plane_with_dome(height: float, radius: float = 0.25, tilt: float = 0.3, neighbour: float = 0.0):
+    """A tilted plane sampled every 2 cm with a dome of ``height`` m (radius m) on it,
+    and optionally a wider dome (radius 0.4 m) ``neighbour`` m high leaning against it
+    (centres 0.45 m apart); returns points, the first dome's point indices and the
+    plane's up normal."""
+    g = np.arange(-0.8, 1.2, 0.02)
     x, y = np.meshgrid(g, g)
     r2 = (x**2 + y**2) / radius**2
     h = np.where(r2 < 1, height * np.sqrt(np.clip(1 - r2, 0, None)), 0.0)
+    if neighbour:
+        n2 = ((x - 0.45) ** 2 + y**2) / 0.4**2
+        h = np.where(r2 < 1, h, np.where(n2 < 1, neighbour * np.sqrt(np.clip(1 - n2, 0, None)), h))
     up = np.array([0.0, -np.sin(tilt), np.cos(tilt)])
     u = np.array([1.0, 0.0, 0.0])
     v = np.cross(up, u)
@@ -29,6 +34,12 @@ def test_a_boulder_rises_by_its_height_a_cobble_bump_does_not():
     assert protrusion(pts, members, cKDTree(pts), 0.15, up) < 0.06
 
 
+def test_a_taller_neighbour_in_the_ring_does_not_lift_the_pile_plane():
+    pts, members, up = _plane_with_dome(0.2, neighbour=0.3)
+    rise = protrusion(pts, members, cKDTree(pts), 0.15, up)
+    assert 0.18 < rise <= 0.2  # refitted under the ring: the neighbour left out (one fit: 0.154 m)
+
+
 def test_the_normal_is_turned_up_whatever_the_svd_sign():
     pts, members, up = _plane_with_dome(0.2)
     a = protrusion(pts, members, cKDTree(pts), 0.15, up)
@@ -42,14 +53,14 @@ def test_no_ring_no_verdict():
     assert np.isnan(protrusion(only, np.arange(len(only)), cKDTree(only), 0.15, up))
 
 
-def _state(height: float, score: float):
+def _state(height: float, score: float, radius: float = 0.25):
     """A classify-stage state: one candidate (the dome) with mean score ``score`` on a
     pile whose score deviation is 1."""
     import json
 
     import xarray as xr
 
-    pts, members, up = _plane_with_dome(height)
+    pts, members, up = _plane_with_dome(height, radius)
     scores = np.zeros(len(pts))
     scores[members] = score
     cand = np.empty(1, dtype=object)
@@ -72,5 +83,7 @@ def test_classify_combines_the_score_and_protrusion_tests():
     assert run(_state(0.25, 0.5), p)["boulder"].values.max() == 1  # nearly flush: under 1 sigma, protrudes
     assert run(_state(0.25, 0.5), ClassifyParams(accept_protrusion_m=0))["boulder"].values.max() == 0  # paper
     assert run(_state(0.25, -1.0), p)["boulder"].values.max() == 0  # not convex
+    assert run(_state(0.2, 2.0, radius=0.5), p)["boulder"].values.max() == 0  # a low sheet, 1 m wide
+    assert run(_state(0.2, 2.0, radius=0.5), ClassifyParams(min_rise_ratio=0))["boulder"].values.max() == 1
     # the acceptance works on its own too (rejection off)
     assert run(_state(0.25, 0.5), ClassifyParams(min_protrusion_m=0))["boulder"].values.max() == 1

@@ -6,16 +6,22 @@ exceeds ``sigma_factor`` standard deviations of the whole pile's scores at that 
 Accepted candidates claim their points, larger feature sizes first; a candidate
 mostly (``max_overlap``) on already claimed points is the same boulder again.
 
-Beyond the paper, on by default: a boulder stands out of the pile. A candidate whose
-points rise less than ``min_protrusion_m`` above the plane of the pile around it (the
-coarse points within ``ring_m`` outside it; the plane's normal toward the pile's up)
-is a cluster of cobbles on a crest, which is convex at the feature size and passes
-the 1 sigma test too. The default, 0.12 m, is 30 % of a 0.4 m boulder: an oversize
-boulder at least 30 % exposed stands that high; set it to 0.3 x your oversize size.
-The other way round, a convex candidate (mean score > 0) rising at least
-``accept_protrusion_m`` (0.15 m) is a boulder even under the 1 sigma test: a nearly
-flush boulder's exposed cap is less curved than the pile's cobbles, but no cobble
-cluster stands that far out (0: the paper's test alone).
+Beyond the paper, on by default: a boulder stands out of the pile. The pile around a
+candidate is the lower envelope of the coarse points within ``ring_m`` outside it: a
+least-squares plane (normal toward the pile's up), refitted three times to the ring
+points on or under it, so that a neighbouring boulder in the ring does not lift it
+(Di et al.'s ground-plane refit, applied to the pile). The rise is the 95th
+percentile of the candidate's heights above that plane. A candidate rising less than
+``min_protrusion_m`` is a cluster of cobbles on a crest, which is convex at the
+feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x the smallest
+oversize boulder, 0.4 m), clears the cobble clusters of the synthetic piles (up to
+0.145 m above the envelope); set it to 0.4 x your oversize size. A candidate rising
+less than ``min_rise_ratio`` (0.25) x its largest visible extent is a sheet of pile
+surface the watershed ran over, not a compact fragment (the rover merge's
+``min_top_aspect`` is the same test). The other way round, a convex candidate (mean
+score > 0) rising at least ``accept_protrusion_m`` (0.18 m) passes the 1 sigma test: a
+nearly flush boulder's exposed cap is less curved than the pile's cobbles, but no
+cobble cluster stands that far out (0: the paper's test alone).
 
 Optional, off by default: a candidate whose visible part is a sheet — its
 smallest principal extent under ``min_flatness`` of its largest — is rejected. Pile
@@ -27,8 +33,10 @@ half buried can be thinner: lower the parameter (or set 0) for such piles.
 Beyond the paper (which names intensity as future work), off by default: with
 ``intensity_test`` a candidate whose median reflectivity — intensity x range^2 /
 cos(incidence), correcting the TOF amplitude for distance and angle — is under
-``min_reflectivity_ratio`` x the pile's median is rejected: a dirt mound can be
-boulder-shaped, but it reflects far less than broken rock.
+``min_reflectivity_ratio`` (0.7) x the median of the whole cloud is rejected: a dirt
+mound can be boulder-shaped, but it reflects far less than broken rock. On the
+synthetic piles (dirt a third as reflective as rock) mounds measure 0.40-0.61 of the
+cloud's median and boulders 1.06-2.1 (0.5 let two mounds in 10 through).
 """
 
 from __future__ import annotations
@@ -51,12 +59,13 @@ class ClassifyParams:
     sigma_factor: float = field(default=1.0, metadata={"help": "mean score must exceed this x pile score std"})
     min_mean_score: float | None = field(default=None, metadata={"help": "optional hard cutoff on the mean score"})
     max_overlap: float = field(default=0.5, metadata={"help": "share of claimed points making a duplicate"})
-    min_protrusion_m: float = field(default=0.12, metadata={"help": "rise above the surrounding pile at least (m; 0 off)"})
-    accept_protrusion_m: float = field(default=0.15, metadata={"help": "convex candidate rising this much: boulder even under 1 sigma (m; 0 off)"})
+    min_protrusion_m: float = field(default=0.16, metadata={"help": "rise above the surrounding pile at least (m; 0 off)"})
+    accept_protrusion_m: float = field(default=0.18, metadata={"help": "convex candidate rising this much: boulder even under 1 sigma (m; 0 off)"})
+    min_rise_ratio: float = field(default=0.25, metadata={"help": "rise / largest visible extent at least (0: off)"})
     ring_m: float = field(default=0.15, metadata={"help": "width of the surrounding ring for the protrusion test (m)"})
     min_flatness: float = field(default=0.0, metadata={"help": "smallest/largest principal extent at least (0: off)"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
-    min_reflectivity_ratio: float = field(default=0.5, metadata={"help": "median reflectivity / pile median at least"})
+    min_reflectivity_ratio: float = field(default=0.7, metadata={"help": "median reflectivity / the cloud median at least"})
 
 
 def reflectivity(pts: np.ndarray, nrm: np.ndarray, intensity: np.ndarray) -> np.ndarray:
@@ -76,10 +85,23 @@ def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: floa
     ring = pts[near[~inside[near]]]
     if len(ring) < 10:
         return float("nan")
-    c = ring.mean(axis=0)
-    _, _, vt = np.linalg.svd(ring - c, full_matrices=False)
-    n = vt[2] if np.dot(vt[2], up) >= 0 else -vt[2]
+    c, n = _plane(ring, up)
+    for _ in range(REFITS):
+        below = ring[(ring - c) @ n <= 0]
+        if len(below) < 10:
+            break
+        c, n = _plane(below, up)
     return float(np.percentile((pts[members] - c) @ n, 95))
+
+
+REFITS = 3
+
+
+def _plane(P: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (centroid, unit normal toward ``up``) of the least-squares plane of ``P``."""
+    c = P.mean(axis=0)
+    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
+    return c, (vt[2] if np.dot(vt[2], up) >= 0 else -vt[2])
 
 
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
@@ -91,7 +113,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
                             state["cintensity"].values.astype(float))
         pile_refl = float(np.median(refl))
     cpts = state["cxyz"].values.astype(float)
-    tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0) and len(cpts) else None
+    tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
     up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
     cands = []
     for k in range(state.sizes.get("cand", 0)):
@@ -99,14 +121,15 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         si = sizes.index(size)
         members = state["cand_points"].values[k]
         mean_score = float(state["score"].values[si][members].mean())
-        ok = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
-        if p.min_mean_score is not None:
-            ok &= mean_score >= p.min_mean_score
         rise = protrusion(cpts, members, tree, p.ring_m, up) if tree is not None else float("nan")
+        convex = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
+        if not convex and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
+            convex = True  # a convex candidate standing this far out is a boulder, even nearly flush
+        ok = convex and (p.min_mean_score is None or mean_score >= p.min_mean_score)
         if p.min_protrusion_m > 0:
             ok &= not rise < p.min_protrusion_m  # NaN (no ring around it): kept
-        if not ok and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
-            ok = True  # a convex candidate standing this far out is a boulder, even nearly flush
+        if p.min_rise_ratio > 0 and len(members) >= 4:
+            ok &= not rise < p.min_rise_ratio * principal_dims(cpts[members])[0]
         if ok and p.min_flatness > 0 and len(members) >= 4:
             dims = principal_dims(cpts[members])
             ok &= dims[2] >= p.min_flatness * dims[0]
@@ -131,5 +154,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.3", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.4", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")

@@ -9,7 +9,10 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
 2. watershed over the score from the seed: a step to a neighbour within
    ``jump_voxels`` x the coarse voxel is allowed when the score rises by at most
    ``max_rise`` (10 %) of the current score's magnitude; visited points are flagged
-   at this size;
+   at this size — except (``release_beyond_creases``, ours) the convex points beyond
+   the creases around the central cluster of step 4: at a large feature size the
+   score is smooth across touching boulders, and a watershed from one ran on over its
+   neighbour, which then could never seed its own candidate;
 3. boundary removal: points with a negative score at the small ``boundary_size_m``
    (concave creases between a boulder and the pile) leave the region;
 4. the central Euclidean cluster (the one holding the seed, or the largest) with at
@@ -21,7 +24,12 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
 6. bridge removal (Algorithm 3): points with fewer than 1/``bridge_k`` of the mean
    number of object neighbours are cut (thin strips joining blobs), the largest
    remaining cluster is kept and cut points touching it restored — an opening, so
-   blobs keep their edges.
+   blobs keep their edges;
+7. beyond the paper, ``concavity_deg``: the candidate is cut at its concave creases
+   (local convexity, Stein et al. 2014: neighbours whose normals converge by more
+   than 10 deg along the line joining them) into pieces of at least ``min_points``,
+   each a candidate of its own — two touching boulders meet in a concave crease even
+   where the smoothed small-scale score stays positive across it.
 
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
 """
@@ -54,6 +62,8 @@ class SegmentParams:
     bridge_k: float = field(default=1.5, metadata={"help": "Algorithm 3: bridge when neighbours < mean / k"})
     count_sigma: float = field(default=1.0, metadata={"help": "a candidate counts toward N above this x pile std"})
     max_seeds: int = field(default=2000, metadata={"help": "seeds tried per feature size at most"})
+    release_beyond_creases: bool = field(default=True, metadata={"help": "unflag watershed points beyond the creases around the candidate"})
+    concavity_deg: float = field(default=10.0, metadata={"help": "split candidates at creases concave by more than this (deg; 0 off)"})
 
 
 def watershed(seed: int, score: np.ndarray, indptr: np.ndarray, indices: np.ndarray, blocked: np.ndarray,
@@ -123,6 +133,54 @@ def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float) -> n
     return np.sort(core)
 
 
+def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float, concavity_deg: float,
+                  min_points: int) -> list[np.ndarray]:
+    """Return ``obj`` cut at its concave creases, as pieces of at least ``min_points``.
+
+    Two neighbours (within ``link``) meet concavely when their normals converge along
+    the line joining them: (n_i - n_j) . (p_i - p_j) / |p_i - p_j| < -sin(concavity_deg)
+    (the local convexity criterion of Stein et al., CVPR 2014). Points on such an
+    edge are removed, the rest split into Euclidean components, and each removed
+    point rejoins the piece nearest to it. Largest piece first."""
+    if concavity_deg <= 0 or len(obj) < 2 * min_points:
+        return [obj]
+    P, N = pts[obj], nrm[obj]
+    i, j = pairs_within(P, link)
+    d = P[i] - P[j]
+    length = np.linalg.norm(d, axis=1)
+    conv = np.einsum("ij,ij->i", N[i] - N[j], d) / np.maximum(length, 1e-12)
+    crease = np.zeros(len(obj), bool)
+    crease[i[(conv < -np.sin(np.radians(concavity_deg))) & (length > 0)]] = True
+    inner = np.flatnonzero(~crease)
+    if inner.size == 0:
+        return [obj]
+    lab = components(P, link, inner)
+    sizes = np.bincount(lab)
+    big = np.flatnonzero(sizes >= min_points)
+    if big.size <= 1:
+        return [obj]
+    piece = -np.ones(len(obj), np.int64)
+    keep = np.isin(lab, big)
+    piece[inner[keep]] = lab[keep]
+    rest = np.flatnonzero(piece < 0)
+    if rest.size:
+        dist, near = cKDTree(P[piece >= 0]).query(P[rest], distance_upper_bound=link)
+        ok = np.isfinite(dist)
+        piece[rest[ok]] = piece[piece >= 0][near[ok]]
+    return [np.sort(obj[piece == b]) for b in big[np.argsort(-sizes[big])]]
+
+
+def _beyond(pts: np.ndarray, region: np.ndarray, obj: np.ndarray, small_scale: np.ndarray, link: float) -> np.ndarray:
+    """Return the points of a watershed ``region`` beyond the creases around its
+    central cluster ``obj``: convex (small-scale score >= 0) points not in it and not
+    within ``link`` of it — another object's surface the watershed ran onto."""
+    rest = region[(small_scale[region] >= 0) & ~np.isin(region, obj)]
+    if rest.size == 0 or obj.size == 0:
+        return rest
+    d, _ = cKDTree(pts[obj]).query(pts[rest], distance_upper_bound=link)
+    return rest[~np.isfinite(d)]
+
+
 def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     pts = state["cxyz"].values.astype(np.float64)
     nrm = state["cnormal"].values.astype(np.float64)
@@ -152,18 +210,23 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             tries += 1
             seed = int(seed)
             region = watershed(seed, score, graph.indptr, graph.indices, flagged, p.max_rise)
-            flagged[region] = True
             obj = region[small_scale[region] >= 0]
             obj = central_cluster(pts, obj, link, seed)
+            flagged[region] = True
+            if p.release_beyond_creases:
+                flagged[_beyond(pts, region, obj, small_scale, link)] = False
+                flagged[seed] = True
             if len(obj) < p.min_points:
                 continue
             obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
             obj = remove_bridges(pts, obj, link, p.bridge_k)
-            if len(obj) >= p.min_points:
+            if len(obj) < p.min_points:
+                continue
+            for piece in split_concave(pts, nrm, obj, link, p.concavity_deg, p.min_points):
                 sizes.append(float(r))
-                members.append(np.sort(obj).astype(np.int32))
+                members.append(piece.astype(np.int32))
                 seeds.append(seed)
-                found += int(score[obj].mean() > p.count_sigma * sigma)
+                found += int(score[piece].mean() > p.count_sigma * sigma)
     cand = np.empty(len(members), dtype=object)
     cand[:] = members
     return state.assign(
@@ -173,5 +236,5 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.0", params=SegmentParams, run=run,
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.1", params=SegmentParams, run=run,
               doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")

@@ -1,0 +1,47 @@
+"""tof/segment cuts a candidate at concave creases: two touching boulders become two."""
+
+import numpy as np
+
+from rockcat.plugins.tof.segment import split_concave
+
+
+def _caps(centres: list[tuple[float, float]], radius: float = 0.3, step: float = 0.02):
+    """The upper surface of spheres of ``radius`` (m) at height 0 seen from above,
+    sampled every ``step`` m; returns points, outward unit normals and which sphere
+    each point lies on."""
+    g = np.arange(-1.0, 1.5, step)
+    x, y = np.meshgrid(g, g)
+    best = np.full(x.shape, -np.inf)
+    which = np.full(x.shape, -1)
+    for k, (cx, cy) in enumerate(centres):
+        d2 = (x - cx) ** 2 + (y - cy) ** 2
+        z = np.where(d2 < radius**2, np.sqrt(np.clip(radius**2 - d2, 0, None)), -np.inf)
+        which = np.where(z > best, k, which)
+        best = np.maximum(best, z)
+    on = which >= 0
+    pts = np.column_stack([x[on], y[on], best[on]])
+    c = np.array([(*centres[k], 0.0) for k in which[on]])
+    nrm = (pts - c) / radius
+    return pts, nrm, which[on]
+
+
+def test_two_touching_boulders_split_at_their_crease():
+    pts, nrm, which = _caps([(0.0, 0.0), (0.5, 0.0)])
+    pieces = split_concave(pts, nrm, np.arange(len(pts)), 0.075, 10.0, 30)
+    assert len(pieces) == 2
+    for piece in pieces:
+        share = np.bincount(which[piece], minlength=2) / len(piece)
+        assert share.max() > 0.97  # each piece is one boulder
+    assert sum(len(p) for p in pieces) >= 0.97 * len(pts)  # crease points rejoin a piece
+
+
+def test_one_convex_boulder_stays_whole():
+    pts, nrm, _ = _caps([(0.0, 0.0)])
+    pieces = split_concave(pts, nrm, np.arange(len(pts)), 0.075, 10.0, 30)
+    assert len(pieces) == 1 and len(pieces[0]) == len(pts)
+
+
+def test_zero_angle_turns_the_split_off():
+    pts, nrm, _ = _caps([(0.0, 0.0), (0.5, 0.0)])
+    pieces = split_concave(pts, nrm, np.arange(len(pts)), 0.075, 0.0, 30)
+    assert len(pieces) == 1
