@@ -85,9 +85,9 @@ class MergeParams:
     min_top_aspect: float = field(default=0.2, metadata={"help": "rock top >= this x its width across the line of sight (0: off)"})
     occlusion_jump: float = field(default=0.01, metadata={"help": "split where neighbours' ranges differ by this x range (0: off)"})
     occlusion_min_m: float = field(default=0.03, metadata={"help": "occlusion split: range jump at least (m)"})
-    occlusion_max_m: float = field(default=10.0, metadata={"help": "occlusion split: candidates up to this range (m)"})
+    occlusion_max_m: float = field(default=20.0, metadata={"help": "occlusion split: candidates up to this range (m)"})
     min_piece_px: int = field(default=30, metadata={"help": "occlusion split: smallest piece (px)"})
-    min_piece_share: float = field(default=0.15, metadata={"help": "occlusion split: smallest piece (share of the candidate)"})
+    occlusion_noise_k: float = field(default=5.0, metadata={"help": "occlusion split: jump at least this x the candidate's median neighbour step (0: off)"})
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor for a rock's ground plane"})
     refits: int = field(default=3, metadata={"help": "ground refits under the plane"})
     min_points: int = field(default=10, metadata={"help": "valid XYZ points a rock needs"})
@@ -145,11 +145,14 @@ def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> 
     and the candidate each new label was cut from.
 
     Two 4-neighbours are on one surface unless their ranges differ by more than
-    max(``occlusion_min_m``, ``occlusion_jump`` x range); pieces of a candidate joined
-    through such links that hold at least ``min_piece_px`` pixels and ``min_piece_share``
-    of it become candidates, every other pixel going to the nearest of them. Only
-    candidates within ``occlusion_max_m`` (median range): farther, the ground itself is
-    seen so obliquely that neighbouring rows differ by about 1 % of the range.
+    max(``occlusion_min_m``, ``occlusion_jump`` x range, ``occlusion_noise_k`` x the
+    median step between the candidate's neighbours — a floor that rises with the
+    stereo noise, so noisy range does not shatter a rock); pieces of a candidate
+    joined through such links that hold at least ``min_piece_px`` pixels become
+    candidates, every other pixel going to the nearest of them. Only candidates
+    within ``occlusion_max_m`` (median range): the flat ground's own row-to-row range
+    step, about IFOV x r^2 / camera height, reaches 1 % of the range near 18 m for a
+    Navcam on the mast, so farther the ground itself would be cut.
     """
     out = labels.copy()
     nxt = int(labels.max()) + 1
@@ -164,17 +167,20 @@ def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> 
             continue
         h, w = m.shape
         idx = np.arange(h * w).reshape(h, w)
+        pairs = ((np.s_[:, :-1], np.s_[:, 1:]), (np.s_[:-1, :], np.s_[1:, :]))
+        steps = np.concatenate([np.abs(r[a] - r[b])[ok[a] & ok[b]] for a, b in pairs])
+        floor = max(p.occlusion_min_m, p.occlusion_noise_k * float(np.median(steps)) if steps.size else 0.0)
         src, dst = [], []
-        for a, b in ((np.s_[:, :-1], np.s_[:, 1:]), (np.s_[:-1, :], np.s_[1:, :])):
+        for a, b in pairs:
             near = np.minimum(r[a], r[b])
-            same = ok[a] & ok[b] & (np.abs(r[a] - r[b]) <= np.maximum(p.occlusion_min_m, p.occlusion_jump * near))
+            same = ok[a] & ok[b] & (np.abs(r[a] - r[b]) <= np.maximum(floor, p.occlusion_jump * near))
             src.append(idx[a][same])
             dst.append(idx[b][same])
         src_a, dst_a = np.concatenate(src), np.concatenate(dst)
         graph = coo_matrix((np.ones(src_a.size), (src_a, dst_a)), shape=(h * w, h * w))
         piece = connected_components(graph, directed=False)[1].reshape(h, w)
         ids, counts = np.unique(piece[ok], return_counts=True)
-        big = ids[(counts >= p.min_piece_px) & (counts >= p.min_piece_share * ok.sum())]
+        big = ids[counts >= p.min_piece_px]
         if big.size < 2:
             continue
         seeds = np.where(ok & np.isin(piece, big), piece + 1, 0)
@@ -319,7 +325,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.10",
+    version="1.11",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
