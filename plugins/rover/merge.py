@@ -6,8 +6,10 @@ one wins (Gor et al.). With XYZ, every rock then gets its own local ground plane
 and is dropped when its
 centroid is more than ``max_range_m`` from the camera centre (CAHV C, same frame as
 the XYZ) or the height difference inside it (the 99.5th minus the 0.5th
-percentile of the heights above that plane of its points and of a 2-pixel rim,
-so that its base is included; ``relief_percentile`` = 0 is the plain maximum minus
+percentile of the heights above that plane of its points and of a rim
+``relief_rim`` x its equivalent diameter wide, at least 2 px, so that its base is
+included — after the trim to raised pixels below, a 2 px rim stayed on the rock's
+flank and 6-8 cm rocks fell under the cut; ``relief_percentile`` = 0 is the plain maximum minus
 minimum, the percentiles only shed stereo blunders) is under ``min_relief_m``.
 (Session 2 used the 98th/2nd percentiles: they shaved rocks 5-6 cm high under the
 5 cm cut; with 0.5 seed-1 F1 0.764 -> 0.778, held-out 0.697 -> 0.705.)
@@ -78,6 +80,7 @@ class MergeParams:
 
     max_range_m: float = field(default=30.0, metadata={"help": "drop rocks farther from the camera (m)"})
     min_relief_m: float = field(default=0.05, metadata={"help": "drop rocks with a smaller height difference (m)"})
+    relief_rim: float = field(default=0.1, metadata={"help": "height difference: rim width (x equivalent diameter, >= 2 px)"})
     relief_percentile: float = field(default=0.5, metadata={"help": "height difference: (100 - p)th minus p-th percentile"})
     trim_sigmas: float = field(default=2.0, metadata={"help": "cut candidates to pixels this x noise above the scene ground (0: off)"})
     trim_min_m: float = field(default=0.02, metadata={"help": "trim: raised means at least this above the scene ground (m)"})
@@ -295,9 +298,11 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         if coef is None:
             continue
         coef = recentre(coef, ground)
-        # the height difference inside the rock, its base included: footprint + 2 px rim
-        rim_sl = tuple(slice(max(s.start - 2, 0), min(s.stop + 2, n)) for s, n in zip(sl, shape))
-        rim = ndi.binary_dilation(combined[rim_sl] == k, iterations=2)
+        # the height difference inside the rock, its base included: footprint + a rim of
+        # 10 % of its diameter (a trimmed footprint ends on the rock's flank)
+        w = max(2, int(round(p.relief_rim * np.sqrt(4 * mask.sum() / np.pi))))
+        rim_sl = tuple(slice(max(s.start - w, 0), min(s.stop + w, n)) for s, n in zip(sl, shape))
+        rim = ndi.binary_dilation(combined[rim_sl] == k, iterations=w)
         rim_pts = xyz[rim_sl][rim]
         h = height_above(rim_pts[np.isfinite(rim_pts).all(axis=1)], coef)
         relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
@@ -325,7 +330,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.11",
+    version="1.12",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
