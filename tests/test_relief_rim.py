@@ -32,5 +32,5 @@ def test_a_6_cm_dome_passes_the_5_cm_cut():
     out = merge.run(state, p)
     assert out["rocks"].values.max() == 1
     assert 0.055 < float(out["relief_m"].values[0]) <= 0.061
-    # a 2 px rim stays on the flank: the rock measured 4.7 cm and was dropped
+    # a 2 px rim stays on the flank: the rock measured 4.5 cm and was dropped
     assert merge.run(state, merge.MergeParams(min_top_aspect=0, relief_rim=0))["rocks"].values.max() == 0
