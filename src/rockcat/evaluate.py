@@ -6,8 +6,11 @@ indices). The evaluation domain (rover) is truth rocks at least ``min_width_m`` 
 within ``max_range_m``; a detection matched to a rock outside the domain counts
 neither way, an unmatched detection counts as a false positive when its own metric
 size and range fall in the domain (image-only detections: always). Reported per
-scene kind and size bin, for steep-terrain scenes and touching rocks separately, with
-the median relative width and height errors of matched rocks.
+scene kind and size bin, for steep-terrain scenes and touching rocks separately, and
+for the rocks at least 0.05 m tall — the paper's own definition of a rock, its merge
+dropping candidates of less height difference (every unmatched detection counts as
+a false positive there too) — with the median relative width and height errors of
+matched rocks.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from skimage.draw import polygon as fill_polygon
 from rockcat.errors import RockcatError
 
 SIZE_BINS = (0.10, 0.20, 0.40, 0.80, np.inf)
+MIN_HEIGHT_M = 0.05  # Di et al.'s own cut: candidates with less height difference are dropped
+TALL = "rocks >= 0.05 m tall"
 
 
 @dataclass
@@ -141,6 +146,8 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
                 keys.append(f"{mode}/steep terrain")
             if r.get("touching"):
                 keys.append(f"{mode}/touching rocks")
+            if r["height_m"] >= MIN_HEIGHT_M:
+                keys.append(f"{mode}/{TALL}")
             one = Tally()
             if i in matched_t:
                 one.tp = 1
@@ -162,6 +169,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
             if image_only or (metric_ok and d.width_m >= min_width_m and d.range_m <= max_range_m):
                 fp = Tally(fp=1)
                 tally(f"{mode}/all").add(fp)
+                tally(f"{mode}/{TALL}").add(fp)  # merge keeps only rocks that tall
                 w = d.width_m if metric_ok else None
                 if w is not None:
                     tally(f"{mode}/{_bin(w)}").add(fp)

@@ -1,0 +1,54 @@
+"""``rockcat eval`` on a hand-made catalogue and truth: known true and false positives."""
+
+import json
+from datetime import datetime, timezone
+
+import numpy as np
+import pyarrow as pa
+
+from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
+from rockcat.catalog.store import Catalog
+from rockcat.evaluate import TALL, evaluate
+
+
+def _square(r0, c0, n):
+    return [r0, r0, r0 + n - 1, r0 + n - 1], [c0, c0 + n - 1, c0 + n - 1, c0]
+
+
+def test_eval_counts_matches_misses_and_false_positives(tmp_path):
+    inst = np.zeros((100, 100), np.int32)
+    inst[10:30, 10:30] = 1  # found
+    inst[50:70, 50:70] = 2  # missed, 4 cm tall
+    inst[80:84, 80:84] = 3  # 5 cm wide: outside the domain
+    rocks = [
+        {"id": 1, "width_m": 0.20, "height_m": 0.10, "range_m": 4.0, "touching": True},
+        {"id": 2, "width_m": 0.20, "height_m": 0.04, "range_m": 12.0, "touching": False},
+        {"id": 3, "width_m": 0.05, "height_m": 0.03, "range_m": 4.0, "touching": False},
+    ]
+    truth = tmp_path / "truth" / "rover"
+    truth.mkdir(parents=True)
+    np.savez_compressed(truth / "S_mask.npz", instance=inst)
+    (truth / "S.json").write_text(json.dumps({"scene_id": "S", "mask": "S_mask.npz", "steep": False, "rocks": rocks}))
+
+    scene = {f.name: None for f in SCENES_SCHEMA}
+    scene.update(scene_id="S", source_kind="rover", status="ok", run_id="r1", image_only=False,
+                 processed_at=datetime.now(timezone.utc), input_hash="h", pipeline_hash="p")
+    dets = [(_square(10, 10, 20), 0.22, 0.09, 4.0),   # rock 1: width 10 % over, height 10 % under
+            (_square(10, 60, 20), 0.30, 0.15, 6.0)]   # nothing there: a false positive
+    cols = {f.name: [None] * len(dets) for f in ROCKS_FILE_SCHEMA}
+    for i, ((br, bc), w, h, r) in enumerate(dets):
+        cols["rock_id"][i], cols["scene_id"][i], cols["run_id"][i] = f"S:{i:04d}", "S", "r1"
+        cols["boundary_rows"][i], cols["boundary_cols"][i] = br, bc
+        cols["width_m"][i], cols["height_m"][i], cols["range_m"][i] = w, h, r
+    cat = Catalog(tmp_path / "cat")
+    with cat.writer("r1") as wr:
+        wr.commit(scene, pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA), {"source_kind": "rover", "mission": "MER2"})
+
+    rep = evaluate(cat.path, tmp_path / "truth")["rover"]
+    a = rep["with_xyz/all"]
+    assert (a["tp"], a["fp"], a["fn"]) == (1, 1, 1)
+    assert abs(a["median_width_rel_err"] - 0.1) < 1e-9 and abs(a["median_height_rel_err"] - 0.1) < 1e-9
+    tall = rep[f"with_xyz/{TALL}"]
+    assert (tall["tp"], tall["fp"], tall["fn"]) == (1, 1, 0)  # the 4 cm rock is not counted there
+    assert rep["with_xyz/touching rocks"]["tp"] == 1
+    assert rep["with_xyz/range 10-20 m"]["fn"] == 1
