@@ -4,7 +4,8 @@ For each feature size r (largest first) every coarse point gets the sum, over it
 neighbours within r, of the cosine between the neighbour's normal and its offset
 from the neighbourhood centroid (see ``neighbours.oversize_score``). The pile's
 score standard deviation per size is kept for the false-candidate test. A feature
-size is about the radius of the boulders to find: r = 0.5 m for ~1 m boulders.
+size is about the radius of the boulders to find: r = 0.5 m for ~1 m boulders; the
+defaults 0.5, 0.3 and 0.2 m span the oversize boulders from 0.4 m to about 1.2 m.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from rockcat.plugins.tof.neighbours import oversize_scores
 class ScoreParams:
     """Feature sizes to search, largest first (m)."""
 
-    feature_sizes: tuple[float, ...] = field(default=(0.5, 0.3), metadata={"help": "feature sizes r (m), largest first"})
+    feature_sizes: tuple[float, ...] = field(default=(0.5, 0.3, 0.2), metadata={"help": "feature sizes r (m), largest first"})
 
 
 def run(state: xr.Dataset, p: ScoreParams) -> xr.Dataset:
@@ -36,5 +37,5 @@ def run(state: xr.Dataset, p: ScoreParams) -> xr.Dataset:
     ).assign_coords(size=np.asarray(sizes))
 
 
-STAGE = Stage(name="mm-score", slot="tof/score", version="1.0", params=ScoreParams, run=run,
+STAGE = Stage(name="mm-score", slot="tof/score", version="1.1", params=ScoreParams, run=run,
               doc="oversize curvature score per feature size, and the pile's score standard deviation")
