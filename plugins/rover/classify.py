@@ -81,11 +81,11 @@ def _elevation(state: xr.Dataset, shape: tuple[int, int]) -> np.ndarray | None:
     return elevation_map(cam, shape, level)
 
 
-def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, elev: np.ndarray | None,
-         valid: np.ndarray, invalid_frac: np.ndarray, p: ClassifyParams) -> np.ndarray:
-    """Return a boolean per-region array: True for sky regions (``valid``: pixels with
-    data; ``invalid_frac``: per region, the share without)."""
-    cnt, mean, _ = region_stats(seg, img8, n)
+def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, cnt: np.ndarray, mean: np.ndarray,
+         elev: np.ndarray | None, valid: np.ndarray, invalid_frac: np.ndarray, p: ClassifyParams) -> np.ndarray:
+    """Return a boolean per-region array: True for sky regions (``cnt``, ``mean``: per
+    region, the pixel count and 8-bit mean; ``valid``: pixels with data;
+    ``invalid_frac``: per region, the share without)."""
     lstd = local_std(img8, valid)
     _, texture, _ = region_stats(seg, lstd, n)
     below = np.ones(seg.shape, bool) if elev is None else elev < p.sky_min_elevation_deg - 5.0  # clearly ground
@@ -183,9 +183,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     elev = _elevation(state, seg.shape)
     valid = np.isfinite(state["image_dn"].values)
     _, invalid_frac, _ = region_stats(seg, (~valid).astype(np.float32), n)
-    sky_r = _sky(state, seg, n, img8, elev, valid, invalid_frac, p) if p.detect_sky else np.zeros(n, bool)
-    excluded = sky_r | (invalid_frac > 0.5)
     cnt, mean, std = region_stats(seg, img8, n)
+    sky_r = _sky(state, seg, n, img8, cnt, mean, elev, valid, invalid_frac, p) if p.detect_sky else np.zeros(n, bool)
+    excluded = sky_r | (invalid_frac > 0.5)
     area = np.where(excluded, -1, cnt)
     background = int(np.argmax(area))
     obj = ~excluded

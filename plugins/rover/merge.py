@@ -118,6 +118,19 @@ def _image_candidates(state: xr.Dataset, p: MergeParams) -> np.ndarray:
     return lab.astype(np.int32)
 
 
+def _where_free(labels: np.ndarray, taken: np.ndarray, max_overlap: float) -> np.ndarray:
+    """Return ``labels`` without the candidates more than ``max_overlap`` on ``taken``
+    pixels, and without the taken pixels of the others."""
+    n = int(labels.max())
+    if n == 0:
+        return labels
+    area = np.bincount(labels.ravel(), minlength=n + 1)
+    covered = np.bincount(labels[taken].ravel(), minlength=n + 1)
+    drop = covered > max_overlap * np.maximum(area, 1)
+    drop[0] = True
+    return np.where(drop[labels] | taken, 0, labels).astype(np.int32)
+
+
 def trim_to_raised(labels: np.ndarray, scene_h: np.ndarray, scene_n: np.ndarray, p: MergeParams) -> np.ndarray:
     """Return ``labels`` with each candidate cut to its part the scene ground model calls
     raised (height above the model > max(``trim_min_m``, ``trim_sigmas`` x its noise)):
@@ -227,24 +240,11 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     small = _image_candidates(state, p)
     shape = large.shape
     # range wins: image candidates mostly covered by range-based ones are dropped
-    n_small = int(small.max())
-    if n_small:
-        area = np.bincount(small.ravel(), minlength=n_small + 1)
-        covered = np.bincount(small[large > 0].ravel(), minlength=n_small + 1)
-        drop = covered > p.max_overlap * np.maximum(area, 1)
-        drop[0] = True
-        small = np.where(drop[small] | (large > 0), 0, small)
+    small = _where_free(small, large > 0, p.max_overlap)
     n_large = int(large.max())
     n_small = int(small.max())
     if "image_rocks" in state:  # far-field candidates from the image, where free
-        img = state["image_rocks"].values
-        taken = (large > 0) | (small > 0)
-        k_img = int(img.max())
-        area = np.bincount(img.ravel(), minlength=k_img + 1)
-        overlap = np.bincount(img[taken].ravel(), minlength=k_img + 1)
-        free = overlap <= p.max_overlap * np.maximum(area, 1)
-        free[0] = False
-        img = relabel_sequential(np.where(free[img] & ~taken, img, 0).astype(np.int32))
+        img = relabel_sequential(_where_free(state["image_rocks"].values, (large > 0) | (small > 0), p.max_overlap))
         small = np.where(img > 0, img + n_small, small)
     combined = np.where(large > 0, large, np.where(small > 0, small + n_large, 0)).astype(np.int32)
     has_xyz = "xyz" in state

@@ -128,10 +128,10 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         ok = convex and (p.min_mean_score is None or mean_score >= p.min_mean_score)
         if p.min_protrusion_m > 0:
             ok &= not rise < p.min_protrusion_m  # NaN (no ring around it): kept
-        if p.min_rise_ratio > 0 and len(members) >= 4:
-            ok &= not rise < p.min_rise_ratio * principal_dims(cpts[members])[0]
-        if ok and p.min_flatness > 0 and len(members) >= 4:
-            dims = principal_dims(cpts[members])
+        dims = principal_dims(cpts[members]) if len(members) >= 4 else None
+        if p.min_rise_ratio > 0 and dims is not None:
+            ok &= not rise < p.min_rise_ratio * dims[0]
+        if ok and p.min_flatness > 0 and dims is not None:
             ok &= dims[2] >= p.min_flatness * dims[0]
         if ok and refl is not None:
             ok &= float(np.median(refl[members])) >= p.min_reflectivity_ratio * pile_refl

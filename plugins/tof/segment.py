@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 from scipy import sparse
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rockcat.plugin import Stage
@@ -128,24 +129,36 @@ def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float) -> n
         return core
     cut = obj[~strong]
     if cut.size:
-        d, _ = cKDTree(pts[core]).query(pts[cut], distance_upper_bound=link)
-        core = np.concatenate([core, cut[np.isfinite(d)]])
+        near, _ = _nearest_within(pts[core], pts[cut], link)
+        core = np.concatenate([core, cut[near]])
     return np.sort(core)
 
 
+def _nearest_within(targets: np.ndarray, queries: np.ndarray, link: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (whether each query point has a target point within ``link``, the index
+    of its nearest target point — valid where it has)."""
+    d, idx = cKDTree(targets).query(queries, distance_upper_bound=link)
+    return np.isfinite(d), idx
+
+
 def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float, concavity_deg: float,
-                  min_points: int) -> list[np.ndarray]:
+                  min_points: int, graph: sparse.csr_matrix | None = None) -> list[np.ndarray]:
     """Return ``obj`` cut at its concave creases, as pieces of at least ``min_points``.
 
     Two neighbours (within ``link``) meet concavely when their normals converge along
     the line joining them: (n_i - n_j) . (p_i - p_j) / |p_i - p_j| < -sin(concavity_deg)
     (the local convexity criterion of Stein et al., CVPR 2014). Points on such an
     edge are removed, the rest split into Euclidean components, and each removed
-    point rejoins the piece nearest to it. Largest piece first."""
+    point rejoins the piece nearest to it. Largest piece first. ``graph``: the
+    neighbour graph of all ``pts`` within ``link``, when the caller has it."""
     if concavity_deg <= 0 or len(obj) < 2 * min_points:
         return [obj]
     P, N = pts[obj], nrm[obj]
-    i, j = pairs_within(P, link)
+    if graph is None:
+        i, j = pairs_within(P, link)
+    else:
+        sub = graph[obj][:, obj].tocoo()
+        i, j = sub.row.astype(np.int64), sub.col.astype(np.int64)
     d = P[i] - P[j]
     length = np.linalg.norm(d, axis=1)
     conv = np.einsum("ij,ij->i", N[i] - N[j], d) / np.maximum(length, 1e-12)
@@ -154,7 +167,9 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     inner = np.flatnonzero(~crease)
     if inner.size == 0:
         return [obj]
-    lab = components(P, link, inner)
+    flat = ~crease[i] & ~crease[j]
+    links = sparse.coo_matrix((np.ones(int(flat.sum()), bool), (i[flat], j[flat])), shape=(len(obj), len(obj)))
+    _, lab = np.unique(connected_components(links, directed=False)[1][inner], return_inverse=True)
     sizes = np.bincount(lab)
     big = np.flatnonzero(sizes >= min_points)
     if big.size <= 1:
@@ -164,8 +179,7 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     piece[inner[keep]] = lab[keep]
     rest = np.flatnonzero(piece < 0)
     if rest.size:
-        dist, near = cKDTree(P[piece >= 0]).query(P[rest], distance_upper_bound=link)
-        ok = np.isfinite(dist)
+        ok, near = _nearest_within(P[piece >= 0], P[rest], link)
         piece[rest[ok]] = piece[piece >= 0][near[ok]]
     return [np.sort(obj[piece == b]) for b in big[np.argsort(-sizes[big])]]
 
@@ -177,8 +191,8 @@ def _beyond(pts: np.ndarray, region: np.ndarray, obj: np.ndarray, small_scale: n
     rest = region[(small_scale[region] >= 0) & ~np.isin(region, obj)]
     if rest.size == 0 or obj.size == 0:
         return rest
-    d, _ = cKDTree(pts[obj]).query(pts[rest], distance_upper_bound=link)
-    return rest[~np.isfinite(d)]
+    near, _ = _nearest_within(pts[obj], pts[rest], link)
+    return rest[~near]
 
 
 def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
@@ -222,7 +236,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             obj = remove_bridges(pts, obj, link, p.bridge_k)
             if len(obj) < p.min_points:
                 continue
-            for piece in split_concave(pts, nrm, obj, link, p.concavity_deg, p.min_points):
+            for piece in split_concave(pts, nrm, obj, link, p.concavity_deg, p.min_points, graph):
                 sizes.append(float(r))
                 members.append(piece.astype(np.int32))
                 seeds.append(seed)
