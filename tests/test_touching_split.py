@@ -37,3 +37,24 @@ def test_a_rock_with_two_tops_stays_whole():
     h = body + bumps
     parts = split_touching(h > 0.01, h, 0.02, 20)
     assert len(parts) == 1
+
+
+def test_low_touching_rocks_split_at_the_stage_defaults():
+    # two 9 cm rocks whose pass lies 3 cm under their tops, against a 4.5 cm detection
+    # threshold (3 x 1.5 cm noise, as at ~8 m): with peaks required to rise the whole
+    # threshold above the pass they stay one rock, at the default half of it they split
+    from dataclasses import replace
+
+    from rockcat.plugins.rover.planefit import PlaneFitParams, _hysteresis
+
+    h = _bumps([(40, 51), (40, 69)], radius=12, height=0.09)
+    assert abs(h[40, 60] - 0.0595) < 0.001  # the pass: 3 cm under the tops
+    shape = h.shape
+    full = (slice(0, shape[0]), slice(0, shape[1]))
+    excluded = np.zeros(shape, bool)
+
+    def count(p):
+        return len(list(_hysteresis(h, 0.045, 0.0225, excluded, full, shape, p)))
+
+    assert count(PlaneFitParams()) == 2
+    assert count(replace(PlaneFitParams(), split_prominence=1.0)) == 1

@@ -36,10 +36,13 @@ Beyond the paper, each documented and switchable:
   rock (rocks stand 0.25-0.5 of their width above the ground), and scores z <= 0.
 
 * ``split_touching`` — touching rocks make one component; it is split by a
-  watershed of the heights from its peaks (h-maxima with the detection threshold as
-  prominence); adjacent basins are joined again unless the saddle between them dips
-  by ``dip_fraction`` of the lower peak too, so touching rocks (which meet near the
-  ground) separate while one rock's facets and noisy top stay whole.
+  watershed of the heights from its peaks (h-maxima with ``split_prominence`` x the
+  detection threshold as prominence: 1.5 noise levels with the 3-sigma threshold);
+  adjacent basins are joined again unless the saddle between them dips by that
+  prominence and by ``dip_fraction`` of the lower peak, so touching rocks (which
+  meet near the ground) separate while one rock's facets and noisy top stay whole.
+  (Until v1.11 the prominence was the whole threshold: two touching 7 cm rocks at
+  8 m, 4.5 cm threshold, whose pass lies 3 cm under their tops stayed one rock.)
 * ``ground_window_m`` — the same test also runs against a metric ground model of the
   whole scene (``terrain.ground_model``: local planes fitted with the same refits on
   a grid of ``ground_window_m`` squares in X-Y, blended between nodes), with the
@@ -92,6 +95,7 @@ class PlaneFitParams:
     ground_max_range_m: float = field(default=40.0, metadata={"help": "scene ground model: points farther are not modelled (m)"})
     max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
+    split_prominence: float = field(default=0.5, metadata={"help": "touching split: peaks rise this x the detection threshold"})
     dip_fraction: float = field(default=0.3, metadata={"help": "touching split: saddle dips this x the lower peak"})
 
 
@@ -210,7 +214,7 @@ def _hysteresis(h, thresh, low, excluded, big, shape, p):
         if low_sizes[gid] <= 3 * sizes[c] and not _touches(low_boxes[gid - 1], big, shape):
             sl = low_boxes[gid - 1]
             comp = low_lab[sl] == gid
-        prominence = float(np.median(thresh[sl][comp])) if np.ndim(thresh) else thresh
+        prominence = p.split_prominence * (float(np.median(thresh[sl][comp])) if np.ndim(thresh) else thresh)
         parts = (split_touching(comp, h[sl], prominence, p.min_component_px, p.dip_fraction)
                  if p.split_touching else [comp])
         for part in parts:
@@ -342,7 +346,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.10",
+    version="1.11",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
