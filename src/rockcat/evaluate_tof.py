@@ -4,7 +4,12 @@ Domain: boulders at least ``min_size_m`` (largest truth dimension of the exposed
 with at least ``min_exposed`` of their surface exposed and at least
 ``min_visible_points`` points seen by the sensor (a boulder hidden behind others is
 not observable by any method); dirt mounds are not boulders —
-reporting one is a false positive. Hard cases reported separately: nearly flush
+reporting one is a false positive. An unmatched detection is a false positive of
+the domain when its own largest dimension (``length_m``) is at least ``min_size_m``:
+a detection measured smaller is not a claim of an oversize boulder (the query a
+user runs is ``WHERE length_m >= 0.4``; the rover evaluation treats widths the same
+way). The subset ``all detections, any size`` counts every unmatched detection, as
+a check on that rule. Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
 would show alone... approximated by visible/alone < 0.5), far (range > 5 m).
 """
@@ -14,6 +19,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
+
+ANY_SIZE = "all detections, any size"
 
 
 def _iou(a: set[int], b: set[int]) -> float:
@@ -58,6 +65,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 if matched:
                     mound_reported += 1
                     add("all", Tally(fp=1))
+                    add(ANY_SIZE, Tally(fp=1))
                 continue
             in_domain = (b["dims_m"][0] >= min_size_m and b["exposed_fraction"] >= min_exposed
                          and len(b["point_indices"]) >= min_visible_points)
@@ -69,7 +77,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 errs = [abs(a - e) / e for a, e in zip(det_dims[bj], td) if e > 0]
                 dim_err.extend(errs)
                 one.width_err.append(float(np.median(errs)))
-            keys = ["all"]
+            keys = ["all", ANY_SIZE]
             if b["flush"]:
                 keys.append("nearly flush")
             if b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5:
@@ -80,8 +88,11 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 add(k, one)
         for j in range(len(det_sets)):
             if j not in used:
-                add("all", Tally(fp=1))
-    out = {k: v.report() for k, v in tallies.items()}
+                add(ANY_SIZE, Tally(fp=1))
+                if det_dims[j][0] >= min_size_m:
+                    add("all", Tally(fp=1))
+    order = ["all", ANY_SIZE, "nearly flush", "partly hidden / edge-on", "far (> 5 m)"]
+    out = {k: tallies[k].report() for k in order if k in tallies}
     for v in out.values():
         v["median_dim_rel_err"] = v.pop("median_width_rel_err")
         v.pop("median_height_rel_err", None)

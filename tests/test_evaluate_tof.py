@@ -1,0 +1,54 @@
+"""``rockcat eval`` on a hand-made TOF catalogue and truth: known true and false positives,
+mounds, and detections too small to claim an oversize boulder."""
+
+import json
+from datetime import datetime, timezone
+
+import pyarrow as pa
+
+from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
+from rockcat.catalog.store import Catalog
+from rockcat.evaluate import evaluate
+from rockcat.evaluate_tof import ANY_SIZE
+
+
+def _boulder(i, points, dims, mound=False, exposed=0.8, flush=False):
+    return {"id": i, "point_indices": points, "dims_m": dims, "exposed_fraction": exposed, "mound": mound,
+            "flush": flush, "visible_points": len(points), "pixels_alone": len(points), "range_m": 3.0}
+
+
+def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
+    boulders = [
+        _boulder(1, list(range(0, 100)), [0.6, 0.5, 0.3]),               # found, dims 10 % over
+        _boulder(2, list(range(100, 200)), [0.5, 0.4, 0.3], flush=True),  # missed, nearly flush
+        _boulder(3, list(range(200, 300)), [0.7, 0.6, 0.4], mound=True),  # a mound, reported
+        _boulder(4, list(range(300, 340)), [0.3, 0.2, 0.1]),              # undersize: outside the domain
+    ]
+    truth = tmp_path / "truth" / "tof"
+    truth.mkdir(parents=True)
+    (truth / "F.json").write_text(json.dumps({"scene_id": "F", "boulders": boulders}))
+    scene = {f.name: None for f in SCENES_SCHEMA}
+    scene.update(scene_id="F", source_kind="tof", status="ok", run_id="r1", image_only=False,
+                 processed_at=datetime.now(timezone.utc), input_hash="h", pipeline_hash="p")
+    dets = [(list(range(0, 95)), (0.66, 0.55, 0.33)),      # boulder 1 (IoU 0.95)
+            (list(range(200, 300)), (0.7, 0.6, 0.4)),      # the mound: a false positive
+            (list(range(400, 460)), (0.45, 0.3, 0.2)),     # pile, measured 0.45 m: a false positive
+            (list(range(500, 530)), (0.30, 0.2, 0.1)),     # pile, measured 0.30 m: no oversize claim
+            (list(range(300, 340)), (0.3, 0.2, 0.1))]      # the undersize boulder: neither
+    cols = {f.name: [None] * len(dets) for f in ROCKS_FILE_SCHEMA}
+    for i, (pts, (a, b, c)) in enumerate(dets):
+        cols["rock_id"][i], cols["scene_id"][i], cols["run_id"][i] = f"F:{i:04d}", "F", "r1"
+        cols["point_indices"][i] = pts
+        cols["length_m"][i], cols["width_m"][i], cols["height_m"][i] = a, b, c
+    cat = Catalog(tmp_path / "cat")
+    with cat.writer("r1") as wr:
+        wr.commit(scene, pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA), {"source_kind": "tof", "mission": "TOF"})
+
+    rep = evaluate(cat.path, tmp_path / "truth")["tof"]
+    a = rep["all"]
+    assert (a["tp"], a["fp"], a["fn"]) == (1, 2, 1)
+    assert abs(a["median_dim_rel_err"] - 0.1) < 1e-9
+    anysize = rep[ANY_SIZE]
+    assert (anysize["tp"], anysize["fp"], anysize["fn"]) == (1, 3, 1)
+    assert rep["nearly flush"]["fn"] == 1 and rep["nearly flush"]["tp"] == 0
+    assert rep["mounds"] == {"total": 1, "reported": 1}
