@@ -41,7 +41,7 @@ Beyond the paper, each documented and switchable:
   adjacent basins are joined again unless the saddle between them dips by that
   prominence and by ``dip_fraction`` of the lower peak, so touching rocks (which
   meet near the ground) separate while one rock's facets and noisy top stay whole.
-  (Until v1.11 the prominence was the whole threshold: two touching 7 cm rocks at
+  (Until v1.11 the prominence was the whole threshold: two touching 9 cm rocks at
   8 m, 4.5 cm threshold, whose pass lies 3 cm under their tops stayed one rock.)
 * ``ground_window_m`` — the same test also runs against a metric ground model of the
   whole scene (``terrain.ground_model``: local planes fitted with the same refits on

@@ -89,7 +89,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
         for j in range(len(det_sets)):
             if j not in used:
                 add(ANY_SIZE, Tally(fp=1))
-                if det_dims[j][0] >= min_size_m:
+                if not det_dims[j][0] < min_size_m:  # an unmeasured (NaN) detection counts too
                     add("all", Tally(fp=1))
     order = ["all", ANY_SIZE, "nearly flush", "partly hidden / edge-on", "far (> 5 m)"]
     out = {k: tallies[k].report() for k in order if k in tallies}
