@@ -60,6 +60,10 @@ def corpus(tmp_path_factory):
     cases["empty_pcd"] = (bad_tof / "empty.pcd", "no points")
     (bad_tof / "nointensity.pcd").write_text(PCD_HEAD.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=1) + "0 0 1\n")
     cases["pcd_no_intensity"] = (bad_tof / "nointensity.pcd", "no intensity field")
+    # another sensor's 8-bit intensities: every point is under the SR4030-scale filter
+    dim = render_frame(5)
+    write_pcd(bad_tof / "dim8bit.pcd", dim.xyz, np.minimum(dim.intensity / 40.0, 255.0))
+    cases["pcd_8bit_intensity"] = (bad_tof / "dim8bit.pcd", "set [tof.preprocess] min_intensity")
     (bad_tof / "garbage.pcd").write_bytes(b"\x89PNG\r\n\x1a\n" + os.urandom(2000))
     cases["pcd_garbage"] = (bad_tof / "garbage.pcd", "PCD header")
     # a frame in a folder whose name is not UTF-8: processed, stored with escapes

@@ -220,7 +220,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
             "intensity": (("point",), inten[valid]),
             "raw_index": (("point",), idx),
         },
-        attrs={"scene_id": scene.scene_id, "width": int(width), "height": int(height),
+        attrs={"scene_id": scene.scene_id, "source_path": str(path), "width": int(width), "height": int(height),
                "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME"},
     )
 

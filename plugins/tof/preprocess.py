@@ -51,7 +51,11 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     xyz = state["xyz"].values.astype(np.float64)
     keep = state["intensity"].values >= p.min_intensity
     if keep.sum() < p.min_neighbours:
-        raise InputError(state.attrs.get("scene_id", "?"), f"fewer than {p.min_neighbours} points above intensity {p.min_intensity}")
+        top = float(np.nanmax(state["intensity"].values)) if state.sizes.get("point", 0) else float("nan")
+        raise InputError(state.attrs.get("source_path", state.attrs.get("scene_id", "?")),
+                         f"fewer than {p.min_neighbours} points at intensity >= {p.min_intensity:g} (brightest "
+                         f"{top:g}); the filter is in the SR4030's units: for another sensor set "
+                         f"[tof.preprocess] min_intensity")
     idx = np.flatnonzero(keep)
     fine, fine_of, (fint,) = voxel_grid(xyz[idx], p.fine_voxel_m, state["intensity"].values[idx].astype(np.float64))
     counts = cKDTree(fine).query_ball_point(fine, p.normal_radius_m, return_length=True)
