@@ -67,7 +67,7 @@ class ClassifyParams:
     join_ratio: float = field(default=0.5, metadata={"help": "image-only: join pieces across an edge under this x their outline"})
     enclose_fraction: float = field(default=0.4, metadata={"help": "image-only: piece sharing this much outline with one rock joins it"})
     join_passes: int = field(default=3, metadata={"help": "image-only: joining passes"})
-    min_solidity: float = field(default=0.8, metadata={"help": "image-only: rock footprint area / convex hull area at least"})
+    min_solidity: float = field(default=0.85, metadata={"help": "image-only: rock footprint area / convex hull area at least"})
     group_with_xyz: bool = field(default=True, metadata={"help": "group image rocks with XYZ too (far-field candidates for merge)"})
 
 
@@ -224,7 +224,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.4",
+    version="1.5",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",
