@@ -42,7 +42,8 @@ Beyond the paper, each documented and switchable:
   prominence and by ``dip_fraction`` of the lower peak, so touching rocks (which
   meet near the ground) separate while one rock's facets and noisy top stay whole.
   (Until v1.11 the prominence was the whole threshold: two touching 9 cm rocks at
-  8 m, 4.5 cm threshold, whose pass lies 3 cm under their tops stayed one rock.)
+  8 m, 4.5 cm threshold, whose pass lies 3 cm under their tops stayed one rock;
+  until v1.12 the dip fraction was 0.3.)
 * ``ground_window_m`` — the same test also runs against a metric ground model of the
   whole scene (``terrain.ground_model``: local planes fitted with the same refits on
   a grid of ``ground_window_m`` squares in X-Y, blended between nodes), with the
@@ -96,11 +97,11 @@ class PlaneFitParams:
     max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
     split_prominence: float = field(default=0.5, metadata={"help": "touching split: peaks rise this x the detection threshold"})
-    dip_fraction: float = field(default=0.3, metadata={"help": "touching split: saddle dips this x the lower peak"})
+    dip_fraction: float = field(default=0.25, metadata={"help": "touching split: saddle dips this x the lower peak"})
 
 
 def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: int,
-                   dip_fraction: float = 0.3) -> list[np.ndarray]:
+                   dip_fraction: float = 0.25) -> list[np.ndarray]:
     """Split a component holding several touching rocks. The heights are flooded
     (watershed) from their peaks (h-maxima of ``prominence`` metres, the noise-level
     detection threshold); two adjacent basins stay one rock unless the saddle between
@@ -346,7 +347,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.11",
+    version="1.12",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
