@@ -1,36 +1,22 @@
 """Hand-made catalogues give known answers: the paper's queries, per-sol counts,
 size-frequency from a catalogue, and compaction that keeps every row once."""
 
-from datetime import datetime, timezone
-
-import pyarrow as pa
 import pytest
 
 import rockcat.catalog as rc
+from catalog_rows import rocks_table, scene_row
 from rockcat.catalog.compact import compact
 from rockcat.catalog.query import query
-from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
 from rockcat.catalog.sfd import from_catalog
 from rockcat.catalog.store import Catalog
 
 
 def _scene(scene_id, run_id, sol, area):
-    row = {f.name: None for f in SCENES_SCHEMA}
-    row.update(scene_id=scene_id, source_kind="rover", status="ok", run_id=run_id, sol=sol, imaged_area_m2=area,
-               processed_at=datetime.now(timezone.utc), input_hash="h", pipeline_hash="p")
-    return row
+    return scene_row(scene_id, run_id, sol=sol, imaged_area_m2=area)
 
 
 def _rocks(scene_id, run_id, sol, rows):
-    cols = {f.name: [] for f in ROCKS_FILE_SCHEMA}
-    for i, r in enumerate(rows):
-        for f in ROCKS_FILE_SCHEMA:
-            cols[f.name].append(r.get(f.name))
-        cols["rock_id"][-1] = f"{scene_id}:{i:04d}"
-        cols["scene_id"][-1] = scene_id
-        cols["run_id"][-1] = run_id
-        cols["sol"][-1] = sol
-    return pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA)
+    return rocks_table(scene_id, run_id, rows, sol=sol)
 
 
 @pytest.fixture()

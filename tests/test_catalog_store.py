@@ -1,31 +1,21 @@
 """Catalogue storage: atomic per-scene commits, replacement, the run lock."""
 
 import os
-from datetime import datetime, timezone
 
-import pyarrow as pa
 import pytest
 
-from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
+from catalog_rows import rocks_table, scene_row
 from rockcat.catalog.store import Catalog
 from rockcat.catalog.query import query
 from rockcat.errors import CatalogLockedError
 
 
 def _rocks(scene_id, run_id, n):
-    cols = {f.name: [None] * n for f in ROCKS_FILE_SCHEMA}
-    cols["rock_id"] = [f"{scene_id}:{i:04d}" for i in range(n)]
-    cols["scene_id"] = [scene_id] * n
-    cols["run_id"] = [run_id] * n
-    cols["diameter_m"] = [0.1 * (i + 1) for i in range(n)]
-    return pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA)
+    return rocks_table(scene_id, run_id, [{"diameter_m": 0.1 * (i + 1)} for i in range(n)])
 
 
 def _scene_row(scene_id, run_id, n, status="ok"):
-    row = {f.name: None for f in SCENES_SCHEMA}
-    row.update(scene_id=scene_id, source_kind="rover", status=status, n_rocks=n, run_id=run_id,
-               processed_at=datetime.now(timezone.utc), input_hash="h", pipeline_hash="p")
-    return row
+    return scene_row(scene_id, run_id, status=status, n_rocks=n)
 
 
 PART = {"source_kind": "rover", "mission": "MER2"}

@@ -1,12 +1,10 @@
 """``rockcat eval`` on a hand-made catalogue and truth: known true and false positives."""
 
 import json
-from datetime import datetime, timezone
 
 import numpy as np
-import pyarrow as pa
 
-from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
+from catalog_rows import rocks_table, scene_row
 from rockcat.catalog.store import Catalog
 from rockcat.evaluate import TALL, evaluate
 
@@ -30,19 +28,13 @@ def test_eval_counts_matches_misses_and_false_positives(tmp_path):
     np.savez_compressed(truth / "S_mask.npz", instance=inst)
     (truth / "S.json").write_text(json.dumps({"scene_id": "S", "mask": "S_mask.npz", "steep": False, "rocks": rocks}))
 
-    scene = {f.name: None for f in SCENES_SCHEMA}
-    scene.update(scene_id="S", source_kind="rover", status="ok", run_id="r1", image_only=False,
-                 processed_at=datetime.now(timezone.utc), input_hash="h", pipeline_hash="p")
     dets = [(_square(10, 10, 20), 0.22, 0.09, 4.0),   # rock 1: width 10 % over, height 10 % under
             (_square(10, 60, 20), 0.30, 0.15, 6.0)]   # nothing there: a false positive
-    cols = {f.name: [None] * len(dets) for f in ROCKS_FILE_SCHEMA}
-    for i, ((br, bc), w, h, r) in enumerate(dets):
-        cols["rock_id"][i], cols["scene_id"][i], cols["run_id"][i] = f"S:{i:04d}", "S", "r1"
-        cols["boundary_rows"][i], cols["boundary_cols"][i] = br, bc
-        cols["width_m"][i], cols["height_m"][i], cols["range_m"][i] = w, h, r
+    rows = [{"boundary_rows": br, "boundary_cols": bc, "width_m": w, "height_m": h, "range_m": r}
+            for (br, bc), w, h, r in dets]
     cat = Catalog(tmp_path / "cat")
     with cat.writer("r1") as wr:
-        wr.commit(scene, pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA), {"source_kind": "rover", "mission": "MER2"})
+        wr.commit(scene_row("S", image_only=False), rocks_table("S", "r1", rows), {"source_kind": "rover", "mission": "MER2"})
 
     rep = evaluate(cat.path, tmp_path / "truth")["rover"]
     a = rep["with_xyz/all"]

@@ -2,11 +2,8 @@
 mounds, and detections too small to claim an oversize boulder."""
 
 import json
-from datetime import datetime, timezone
 
-import pyarrow as pa
-
-from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
+from catalog_rows import rocks_table, scene_row
 from rockcat.catalog.store import Catalog
 from rockcat.evaluate import evaluate
 from rockcat.evaluate_tof import ANY_SIZE
@@ -27,22 +24,16 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     truth = tmp_path / "truth" / "tof"
     truth.mkdir(parents=True)
     (truth / "F.json").write_text(json.dumps({"scene_id": "F", "boulders": boulders}))
-    scene = {f.name: None for f in SCENES_SCHEMA}
-    scene.update(scene_id="F", source_kind="tof", status="ok", run_id="r1", image_only=False,
-                 processed_at=datetime.now(timezone.utc), input_hash="h", pipeline_hash="p")
     dets = [(list(range(0, 95)), (0.66, 0.55, 0.33)),      # boulder 1 (IoU 0.95)
             (list(range(200, 300)), (0.7, 0.6, 0.4)),      # the mound: a false positive
             (list(range(400, 460)), (0.45, 0.3, 0.2)),     # pile, measured 0.45 m: a false positive
             (list(range(500, 530)), (0.30, 0.2, 0.1)),     # pile, measured 0.30 m: no oversize claim
             (list(range(300, 340)), (0.3, 0.2, 0.1))]      # the undersize boulder: neither
-    cols = {f.name: [None] * len(dets) for f in ROCKS_FILE_SCHEMA}
-    for i, (pts, (a, b, c)) in enumerate(dets):
-        cols["rock_id"][i], cols["scene_id"][i], cols["run_id"][i] = f"F:{i:04d}", "F", "r1"
-        cols["point_indices"][i] = pts
-        cols["length_m"][i], cols["width_m"][i], cols["height_m"][i] = a, b, c
+    rows = [{"point_indices": pts, "length_m": a, "width_m": b, "height_m": c} for pts, (a, b, c) in dets]
     cat = Catalog(tmp_path / "cat")
     with cat.writer("r1") as wr:
-        wr.commit(scene, pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA), {"source_kind": "tof", "mission": "TOF"})
+        wr.commit(scene_row("F", source_kind="tof", image_only=False), rocks_table("F", "r1", rows),
+                  {"source_kind": "tof", "mission": "TOF"})
 
     rep = evaluate(cat.path, tmp_path / "truth")["tof"]
     a = rep["all"]
