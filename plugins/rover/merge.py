@@ -183,13 +183,14 @@ def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> 
             continue
         h, w = m.shape
         idx = np.arange(h * w).reshape(h, w)
-        pairs = ((np.s_[:, :-1], np.s_[:, 1:]), (np.s_[:-1, :], np.s_[1:, :]))
-        steps = np.concatenate([np.abs(r[a] - r[b])[ok[a] & ok[b]] for a, b in pairs])
+        links = [(a, b, np.abs(r[a] - r[b]), ok[a] & ok[b])
+                 for a, b in ((np.s_[:, :-1], np.s_[:, 1:]), (np.s_[:-1, :], np.s_[1:, :]))]
+        steps = np.concatenate([step[both] for _, _, step, both in links])
         floor = max(p.occlusion_min_m, p.occlusion_noise_k * float(np.median(steps)) if steps.size else 0.0)
         src, dst = [], []
-        for a, b in pairs:
+        for a, b, step, both in links:
             near = np.minimum(r[a], r[b])
-            same = ok[a] & ok[b] & (np.abs(r[a] - r[b]) <= np.maximum(floor, p.occlusion_jump * near))
+            same = both & (step <= np.maximum(floor, p.occlusion_jump * near))
             src.append(idx[a][same])
             dst.append(idx[b][same])
         src_a, dst_a = np.concatenate(src), np.concatenate(dst)

@@ -75,6 +75,9 @@ def reflectivity(pts: np.ndarray, nrm: np.ndarray, intensity: np.ndarray) -> np.
     return intensity * r * r / np.maximum(cosi, 0.2)
 
 
+REFITS = 3  # lower-envelope refits of the ring plane, as Di et al. refit the ground
+
+
 def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray) -> float:
     """Return how far (m) a candidate's points rise above the pile around it: the 95th
     percentile of their heights above the least-squares plane (PCA) of the points
@@ -92,9 +95,6 @@ def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: floa
             break
         c, n = _plane(below, up)
     return float(np.percentile((pts[members] - c) @ n, 95))
-
-
-REFITS = 3
 
 
 def _plane(P: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
