@@ -117,11 +117,24 @@ def cmd_run(args) -> int:
     return 0
 
 
+def _pixels(text: str) -> tuple[int, int]:
+    """Parse ``WxH`` (e.g. ``352x288``) into (width, height) pixels."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, e.g. 352x288, not {text!r}") from None
+    if not (8 <= w <= 4096 and 8 <= h <= 4096):
+        raise argparse.ArgumentTypeError(f"sensor size {w}x{h} outside 8-4096 pixels")
+    return w, h
+
+
 def cmd_synth(args) -> int:
     from rockcat.synth.archive import synth
 
     t0 = time.perf_counter()
-    res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook)
+    sensor = {} if args.stereo_noise is None else {"stereo_noise": args.stereo_noise}
+    res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
+                tof_pixels=args.tof_pixels, tof_noise_scale=args.tof_noise_scale, **sensor)
     dt = time.perf_counter() - t0
     per = [r["total_s"] for r in res]
     print(f"wrote {len(res)} scenes to {args.out}/archive (truth in {args.out}/truth) in {dt:.1f} s"
@@ -248,6 +261,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--size", type=int, default=1024)
     s.add_argument("--quicklook", action="store_true", help="also write PNG quick-looks of the first scenes")
+    s.add_argument("--stereo-noise", type=float, default=None, metavar="K",
+                   help="rover XYZ range noise sigma = K r^2 (1/m; default 0.0005: 5 cm at 10 m)")
+    s.add_argument("--tof-pixels", type=_pixels, default=None, metavar="WxH",
+                   help="TOF sensor size over the same field of view (default 176x144, an SR4030)")
+    s.add_argument("--tof-noise-scale", type=float, default=1.0, metavar="X",
+                   help="TOF range noise x the SR4030-like model (default 1)")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from rockcat.synth import pds3
-from rockcat.synth.rover import RoverScene, render
+from rockcat.synth.rover import STEREO_NOISE, RoverScene, render
 
 J2000 = datetime(2000, 1, 1, 11, 58, 55, 816000, tzinfo=timezone.utc)
 SOL_SECONDS = 88775.244
@@ -83,10 +83,11 @@ def _common(pid: str, sclk: int, sol: int, site: int, drive: int, scene: RoverSc
     ]
 
 
-def write_rover(out: Path, seed: int, size: int = 1024) -> dict:
-    """Render scene ``seed`` and write its FFL, XYL and truth; return timing info."""
+def write_rover(out: Path, seed: int, size: int = 1024, stereo_noise: float = STEREO_NOISE) -> dict:
+    """Render scene ``seed`` (XYZ range noise ``stereo_noise`` x r^2) and write its FFL, XYL and
+    truth; return timing info."""
     t0 = time.perf_counter()
-    scene = render(seed, size)
+    scene = render(seed, size, stereo_noise=stereo_noise)
     t_render = time.perf_counter() - t0
     ffl, xyl, sclk, sol, site, drive = product_ids(seed)
     rdr = out / "archive" / "mer2no_0xxx" / "data" / f"sol{sol:04d}" / "rdr"
@@ -119,7 +120,7 @@ def write_rover(out: Path, seed: int, size: int = 1024) -> dict:
     truth = {
         "truth_version": 1, "kind": "rover", "scene_id": f"MER2:{ffl}", "product_id": ffl, "seed": seed,
         "steep": scene.steep, "camera": scene.camera.to_dict(), "sun_azimuth_deg": scene.sun_azimuth_deg,
-        "sun_elevation_deg": scene.sun_elevation_deg, "mask": f"{ffl}_mask.npz", "rocks": scene.rocks,
+        "sun_elevation_deg": scene.sun_elevation_deg, "stereo_noise": stereo_noise, "mask": f"{ffl}_mask.npz", "rocks": scene.rocks,
         **scene.info,
     }
     (truth_dir / f"{ffl}.json").write_text(json.dumps(truth, indent=1))
@@ -127,12 +128,17 @@ def write_rover(out: Path, seed: int, size: int = 1024) -> dict:
             "rocks": len(scene.rocks), "image": rdr / f"{ffl}.IMG", "scene": scene}
 
 
-def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quicklook: bool = False) -> list[dict]:
-    """Write ``rover`` rover scenes and ``tof`` TOF frames under ``out``; return per-scene info."""
+def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quicklook: bool = False,
+          stereo_noise: float = STEREO_NOISE, tof_pixels: tuple[int, int] | None = None,
+          tof_noise_scale: float = 1.0) -> list[dict]:
+    """Write ``rover`` rover scenes and ``tof`` TOF frames under ``out``; return per-scene info.
+
+    ``stereo_noise`` (1/m): rover XYZ range noise sigma = k r^2; ``tof_pixels`` (width, height)
+    and ``tof_noise_scale``: another TOF sensor over the same field of view (robustness sets)."""
     out = Path(out)
     results = []
     for i in range(rover):
-        info = write_rover(out, seed * 1000 + i, size)
+        info = write_rover(out, seed * 1000 + i, size, stereo_noise)
         if quicklook and i == 0:
             from rockcat.catalog.show import save_grey
 
@@ -140,8 +146,10 @@ def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quickloo
         info.pop("scene")
         results.append(info)
     if tof:
+        from rockcat.synth.tof import HEIGHT, WIDTH
         from rockcat.synth.tof_archive import write_tof
 
         for i in range(tof):
-            results.append(write_tof(out, seed * 1000 + i, quicklook=quicklook and i == 0))
+            results.append(write_tof(out, seed * 1000 + i, quicklook=quicklook and i == 0,
+                                     pixels=tof_pixels or (WIDTH, HEIGHT), noise_scale=tof_noise_scale))
     return results

@@ -18,6 +18,10 @@ from typing import Any
 import numpy as np
 from scipy import ndimage as ndi
 
+# XYZ range noise sigma = k r^2 (1/m): 0.05 m at 10 m, about 0.1 px of disparity for Navcam
+# (0.20 m baseline, 0.82 mrad pixels); correlators on real Navcam pairs do 0.1-0.3 px.
+STEREO_NOISE = 0.0005
+
 from rockcat.camera import CAHV
 from rockcat.synth import raycast
 
@@ -64,8 +68,9 @@ def _rotation(yaw: float, tilt: float, rng: np.random.Generator) -> np.ndarray:
     return rt @ rz
 
 
-def render(seed: int, size: int = 1024, n_rocks: int | None = None) -> RoverScene:
-    """Render the scene of ``seed`` (deterministic) at ``size`` x ``size`` pixels."""
+def render(seed: int, size: int = 1024, n_rocks: int | None = None, stereo_noise: float = STEREO_NOISE) -> RoverScene:
+    """Render the scene of ``seed`` (deterministic) at ``size`` x ``size`` pixels, with XYZ range
+    noise sigma = ``stereo_noise`` x r^2 (m, r in m)."""
     rng = np.random.default_rng(seed)
     steep = bool(rng.random() < 0.3)
     # terrain: long undulations, short bumps, and for steep scenes a tilt of 12-25 deg
@@ -192,7 +197,7 @@ def render(seed: int, size: int = 1024, n_rocks: int | None = None) -> RoverScen
     pts = cam_pos + dirs.reshape(size, size, 3) * np.where(np.isfinite(t), t, 0)[..., None]
     corr = ndi.gaussian_filter(rng.normal(size=(size, size)), 3.0)
     corr /= corr.std() + 1e-12
-    sigma = 0.0005 * np.where(np.isfinite(t), t, 0) ** 2
+    sigma = stereo_noise * np.where(np.isfinite(t), t, 0) ** 2
     pts = pts + dirs.reshape(size, size, 3) * (corr * sigma)[..., None]
     null = ~np.isfinite(t) | (t > 40.0)
     null[:, : max(size // 40, 1)] = True  # left strip without stereo overlap

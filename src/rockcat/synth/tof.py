@@ -53,8 +53,11 @@ def _sensor(rng, aim_height):
     return pos, rot
 
 
-def render_frame(seed: int, mound: bool | None = None) -> TofFrame:
-    """Render the capture of ``seed`` (deterministic)."""
+def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
+                 noise_scale: float = 1.0) -> TofFrame:
+    """Render the capture of ``seed`` (deterministic) on a sensor of ``pixels`` (width, height)
+    over the same field of view, with range noise ``noise_scale`` x the SR4030-like model."""
+    width, height = pixels
     rng = np.random.default_rng(seed)
     heap_h = rng.uniform(1.0, 1.6)
     heap_r = rng.uniform(1.8, 2.4)
@@ -108,8 +111,8 @@ def render_frame(seed: int, mound: bool | None = None) -> TofFrame:
                        "embed": embed, "mound": is_mound,
                        "refl": rng.uniform(0.25, 0.35) if is_mound else rng.uniform(0.8, 1.2)})
     # rays
-    u = (np.arange(WIDTH) - (WIDTH - 1) / 2) / ((WIDTH / 2) / np.tan(np.radians(HFOV / 2)))
-    v = (np.arange(HEIGHT) - (HEIGHT - 1) / 2) / ((HEIGHT / 2) / np.tan(np.radians(VFOV / 2)))
+    u = (np.arange(width) - (width - 1) / 2) / ((width / 2) / np.tan(np.radians(HFOV / 2)))
+    v = (np.arange(height) - (height - 1) / 2) / ((height / 2) / np.tan(np.radians(VFOV / 2)))
     uu, vv = np.meshgrid(u, v)
     dirs_s = np.stack([uu, vv, np.ones_like(uu)], -1)
     dirs_s /= np.linalg.norm(dirs_s, axis=-1, keepdims=True)
@@ -146,12 +149,12 @@ def render_frame(seed: int, mound: bool | None = None) -> TofFrame:
     rng_m = np.where(hit, depth, np.nan)
     intensity = 1.0e5 * refl * np.clip(cosi, 0.05, 1) / np.maximum(rng_m, 0.3) ** 2
     # range noise growing with distance, along the ray
-    noisy = rng_m + rng.normal(size=rng_m.shape) * (0.003 + 0.0015 * np.nan_to_num(rng_m))
-    img_r = noisy.reshape(HEIGHT, WIDTH)
-    inten = np.nan_to_num(intensity, nan=0.0).reshape(HEIGHT, WIDTH)
-    inst = ids.reshape(HEIGHT, WIDTH).astype(np.int32)
+    noisy = rng_m + rng.normal(size=rng_m.shape) * noise_scale * (0.003 + 0.0015 * np.nan_to_num(rng_m))
+    img_r = noisy.reshape(height, width)
+    inten = np.nan_to_num(intensity, nan=0.0).reshape(height, width)
+    inst = ids.reshape(height, width).astype(np.int32)
     # mixed pixels at depth edges: a blend of the two depths, weaker return
-    jump = np.zeros((HEIGHT, WIDTH), bool)
+    jump = np.zeros((height, width), bool)
     jump[:, 1:] |= np.abs(np.diff(np.nan_to_num(img_r, nan=20.0), axis=1)) > 0.15
     jump[1:, :] |= np.abs(np.diff(np.nan_to_num(img_r, nan=20.0), axis=0)) > 0.15
     mixed = jump & (rng.random(jump.shape) < 0.5)
@@ -161,7 +164,7 @@ def render_frame(seed: int, mound: bool | None = None) -> TofFrame:
     inten = np.where(mixed, np.maximum(inten, np.roll(inten, 1, axis=1)) * 0.5, inten)
     inst = np.where(mixed, 0, inst)
     # stray low-intensity points in front of and behind the pile
-    stray = rng.random((HEIGHT, WIDTH)) < 0.02
+    stray = rng.random((height, width)) < 0.02
     img_r = np.where(stray, rng.uniform(0.4, 9.0, stray.shape), img_r)
     inten = np.where(stray, rng.uniform(20, 450, stray.shape), inten)
     inst = np.where(stray, 0, inst)

@@ -34,11 +34,14 @@ def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "bi
             f.write(data.tobytes())
 
 
-def write_tof(out: Path, seed: int, quicklook: bool = False) -> dict:
-    """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth."""
+def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
+              noise_scale: float = 1.0) -> dict:
+    """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth, on a
+    sensor of ``pixels`` (width, height) with ``noise_scale`` x the SR4030-like range noise."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(50_000 + seed)
-    frame = render_frame(seed)
+    frame = render_frame(seed, pixels=pixels, noise_scale=noise_scale)
+    width, height = pixels
     site = SITES[seed % len(SITES)]
     when = datetime(2026, 3, 1, tzinfo=timezone.utc) + timedelta(hours=int(seed) * 7, minutes=int(rng.integers(0, 60)))
     stamp = when.strftime("%Y%m%dT%H%M%SZ")
@@ -47,7 +50,7 @@ def write_tof(out: Path, seed: int, quicklook: bool = False) -> dict:
     write_pcd(cap / name, frame.xyz, frame.intensity, fmt="ascii" if seed % 4 == 3 else "binary")
     (cap / "capture.json").write_text(json.dumps({
         "model": "SR4030", "units": "m", "site": site, "captured_at": when.isoformat(),
-        "width": WIDTH, "height": HEIGHT, "fov_deg": [43.6, 34.6],
+        "width": width, "height": height, "fov_deg": [43.6, 34.6],
         "sensor_to_world": frame.sensor_to_world.tolist(), "world_up": [0.0, 0.0, -1.0],
         "frames": [name],
     }, indent=1))
@@ -56,7 +59,8 @@ def write_tof(out: Path, seed: int, quicklook: bool = False) -> dict:
     scene_id = f"tof:{site}/{stamp}/frame_0000"
     (truth_dir / f"{site}_{stamp}_frame_0000.json").write_text(json.dumps({
         "truth_version": 1, "kind": "tof", "scene_id": scene_id, "product_id": f"{site}/{stamp}/frame_0000",
-        "seed": seed, "width": WIDTH, "height": HEIGHT, "boulders": frame.boulders, **frame.info,
+        "seed": seed, "width": width, "height": height, "range_noise_scale": noise_scale,
+        "boulders": frame.boulders, **frame.info,
     }))
     if quicklook:
         from rockcat.catalog.show_tof import render_cloud
