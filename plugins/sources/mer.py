@@ -9,8 +9,8 @@ against the file before anything is allocated, and a pointer that leaves the sca
 root is refused.
 
 Scene state: ``image_dn`` (float32 DN, NaN for MISSING/INVALID_CONSTANT pixels) and,
-with an XYZ product, ``xyz`` (float32 metres, NaN for the (0,0,0) nulls, frame from its
-label). Attributes carry the CAHV model (``camera``), the rover-to-site rotation
+with an XYZ product, ``xyz`` (float32 metres, NaN for the (0,0,0) nulls), moved from the
+frame its label names into the camera model's frame (``mer_frames``). Attributes carry the CAHV model (``camera``), the rover-to-site rotation
 (``to_level``) and the label metadata.
 """
 
@@ -28,6 +28,7 @@ import xarray as xr
 from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source, scan_guarded
+from rockcat.plugins.sources.mer_frames import rover_pose, to_camera_frame
 from rockcat.scene import Scene, hash_files
 
 #: MER product ID: sc, camera, sclk(9), type(3), site(2), drive(2), sequence(5), eye, filter, producer, version
@@ -192,6 +193,7 @@ def label_meta(path: Path, meta) -> dict[str, Any]:
         "solar_elevation_deg": float(_num(site_geom["SOLAR_ELEVATION"])) if "SOLAR_ELEVATION" in site_geom else None,
         "camera": _camera(meta),
     }
+    out["rover_pose"] = rover_pose(meta)
     q = rover_cs.get("ORIGIN_ROTATION_QUATERNION")
     if q is not None and len(q) == 4 and (out["camera"] or {}).get("frame") == "ROVER_FRAME":
         out["to_level"] = quaternion_matrix(tuple(float(x) for x in q)).tolist()
@@ -291,11 +293,17 @@ def load(scene: Scene) -> xr.Dataset:
         if null.all():
             raise InputError(xyz_path, "XYZ has no valid point (all null); remove it to process the image alone")
         xyz = np.where(null[..., None], np.nan, xyz).astype(np.float32)
-        frame = str(dparms.get("REFERENCE_COORD_SYSTEM_NAME", (info.get("camera") or {}).get("frame", "ROVER_FRAME")))
-        ds["xyz"] = (("y", "x", "xyz"), xyz, {"units": "m", "frame": frame, "axes": "x y z (z down)"})
+        camera_frame = (info.get("camera") or {}).get("frame", "ROVER_FRAME")
+        xyz_frame = str(dparms.get("REFERENCE_COORD_SYSTEM_NAME", camera_frame)).strip('"')
+        if info.get("camera"):  # ranges and lines of sight need the points in the camera's frame
+            xyz = to_camera_frame(xyz, xyz_frame, dparms.get("REFERENCE_COORD_SYSTEM_INDEX"), camera_frame,
+                                  info.get("rover_pose"), xyz_path)
+        frame = camera_frame if info.get("camera") else xyz_frame
+        ds["xyz"] = (("y", "x", "xyz"), xyz, {"units": "m", "frame": frame, "axes": "x y z (z down)",
+                                               "product_frame": xyz_frame})
     ds.attrs.update(attrs)
     return ds
 
 
-SOURCE = Source(name="mer", version="1.0", scan=scan, load=load,
+SOURCE = Source(name="mer", version="1.1", scan=scan, load=load,
                 doc="MER FFL images (PDS3, attached or detached labels) paired with XYL products")
