@@ -58,8 +58,10 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
                          f"[tof.preprocess] min_intensity")
     idx = np.flatnonzero(keep)
     fine, fine_of, (fint,) = voxel_grid(xyz[idx], p.fine_voxel_m, state["intensity"].values[idx].astype(np.float64))
-    counts = cKDTree(fine).query_ball_point(fine, p.normal_radius_m, return_length=True)
-    ok = counts >= p.min_neighbours
+    # at least min_neighbours within the radius (the point itself included, as in Open3D's
+    # search): the min_neighbours-th nearest lies within it
+    kth, _ = cKDTree(fine).query(fine, k=[p.min_neighbours], distance_upper_bound=p.normal_radius_m)
+    ok = np.isfinite(kth[:, 0])
     normals = normals_toward(fine, p.normal_radius_m, np.zeros(3))
     fine_keep = np.flatnonzero(ok)
     remap = -np.ones(len(fine), np.int64)
