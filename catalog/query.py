@@ -30,6 +30,17 @@ def _sql_list(paths: list[Path]) -> str:
     return "[" + ", ".join("'" + str(p).replace("'", "''") + "'" for p in paths) + "]"
 
 
+def _columns(con: duckdb.DuckDBPyConnection, src: str, empty: str, prefix: str) -> str:
+    """Return the select list of the current schema's columns over ``src``: a column the
+    files do not hold (written under an older schema version, before it was added) is
+    a typed NULL, so every catalogue reads with today's columns."""
+    present = {row[0] for row in con.execute(f"DESCRIBE SELECT * FROM {src}").fetchall()}
+    out = []
+    for name, typ in con.execute(f"SELECT column_name, column_type FROM (DESCRIBE {empty})").fetchall():
+        out.append(f'{prefix}"{name}"' if name in present else f'CAST(NULL AS {typ}) AS "{name}"')
+    return ", ".join(out)
+
+
 def connect(path: str | Path) -> duckdb.DuckDBPyConnection:
     """Return an in-memory DuckDB connection with ``rocks`` and ``scenes`` views,
     confined to reading the catalogue folder."""
@@ -40,24 +51,26 @@ def connect(path: str | Path) -> duckdb.DuckDBPyConnection:
     root = str(cat.path.resolve())
     scene_files = cat.files("scenes")
     rock_files = cat.files("rocks")
+    con.register("_scenes_empty", SCENES_SCHEMA.empty_table())
+    con.register("_rocks_empty", ROCKS_SCHEMA.empty_table())
     if scene_files:
-        cols = ", ".join(f'"{f.name}"' for f in SCENES_SCHEMA)
+        src = f"read_parquet({_sql_list(scene_files)}, union_by_name=true)"
+        cols = _columns(con, src, "_scenes_empty", "")
         con.execute(
-            f"CREATE VIEW scenes AS SELECT {cols} FROM read_parquet({_sql_list(scene_files)}, union_by_name=true) "
+            f"CREATE VIEW scenes AS SELECT {cols} FROM {src} "
             "QUALIFY row_number() OVER (PARTITION BY scene_id ORDER BY processed_at DESC) = 1"
         )
     else:
-        con.register("_scenes_empty", SCENES_SCHEMA.empty_table())
         con.execute("CREATE VIEW scenes AS SELECT * FROM _scenes_empty")
     if rock_files:
-        cols = ", ".join(f'r."{f.name}"' for f in ROCKS_SCHEMA)
+        src = (f"read_parquet({_sql_list(rock_files)}, hive_partitioning=true, "
+               "hive_types={'source_kind': VARCHAR, 'mission': VARCHAR}, union_by_name=true)")
+        cols = _columns(con, src, "_rocks_empty", "r.")
         con.execute(
-            f"CREATE VIEW rocks AS SELECT {cols} FROM read_parquet({_sql_list(rock_files)}, hive_partitioning=true, "
-            "hive_types={'source_kind': VARCHAR, 'mission': VARCHAR}, union_by_name=true) r "
+            f"CREATE VIEW rocks AS SELECT {cols} FROM {src} r "
             "SEMI JOIN scenes s ON r.scene_id = s.scene_id AND r.run_id = s.run_id"
         )
     else:
-        con.register("_rocks_empty", ROCKS_SCHEMA.empty_table())
         con.execute("CREATE VIEW rocks AS SELECT * FROM _rocks_empty")
     con.execute(f"SET allowed_directories = ['{root}']")
     con.execute("SET enable_external_access = false")
