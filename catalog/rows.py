@@ -35,6 +35,21 @@ def _py(v: Any) -> Any:
     return v
 
 
+def _fill_site(cols: dict[str, list], attrs, n: int) -> None:
+    """Fill ``site_x/y/z_m`` and ``site_frame`` from the centroids and the state's
+    ``to_site`` (4 x 4 matrix, JSON: the frame of x/y/z into the fixed frame named by
+    ``site_frame``), when the source gave one."""
+    if "to_site" not in attrs or not n:
+        return
+    m = np.asarray(json.loads(attrs["to_site"]), float)
+    c = np.array([[np.nan if v is None else v for v in cols[k]] for k in ("x_m", "y_m", "z_m")], float)
+    site = m[:3, :3] @ c + m[:3, 3:4]
+    ok = np.isfinite(site).all(axis=0)
+    for i, k in enumerate(("site_x_m", "site_y_m", "site_z_m")):
+        cols[k] = [float(v) if good else None for v, good in zip(site[i], ok)]
+    cols["site_frame"] = [attrs.get("site_frame") if good else None for good in ok]
+
+
 def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str) -> pa.Table:
     """Return the rocks of ``state`` as a table with the catalogue's file schema.
 
@@ -89,6 +104,7 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
             cols[name] = [now] * n
         else:
             cols[name] = [None] * n
+    _fill_site(cols, state.attrs, n)
     arrays = []
     for fld in ROCKS_FILE_SCHEMA:
         vals = cols[fld.name]

@@ -3,6 +3,9 @@
 Version history (evolve only by adding nullable columns, and bump the version):
 
 * 1 — first release.
+* 2 — ``site_x_m``, ``site_y_m``, ``site_z_m`` and ``site_frame``: the centroid in the
+  site's fixed frame, so that rocks seen from several rover positions (or several TOF
+  sensor poses) share one map.
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -16,7 +19,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -51,6 +54,10 @@ ROCK_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("y_m", pa.float64(), "3D centroid y in `frame` (m)"),
     ("z_m", pa.float64(), "3D centroid z in `frame` (m)"),
     ("frame", pa.string(), "coordinate frame of x/y/z (ROVER_FRAME, SITE_FRAME, SENSOR_FRAME)"),
+    ("site_x_m", pa.float64(), "3D centroid x in the fixed frame `site_frame` (m)"),
+    ("site_y_m", pa.float64(), "3D centroid y in `site_frame` (m)"),
+    ("site_z_m", pa.float64(), "3D centroid z in `site_frame` (m)"),
+    ("site_frame", pa.string(), "fixed frame of site_x/y/z: SITE_FRAME of `site` (MER, from the label's rover pose) or WORLD_FRAME (TOF capture.json sensor_to_world)"),
     ("range_m", pa.float64(), "distance from the camera centre to the 3D centroid (m)"),
     ("width_m", pa.float64(), "horizontal extent across the line of sight (m)"),
     ("height_m", pa.float64(), "height of the top above the fitted local ground (m)"),

@@ -63,3 +63,18 @@ def test_every_default_rover_plugin_is_installed():
     for slot, name in DEFAULT_PLUGINS.items():
         if slot.startswith("rover/"):
             assert stages()[name].slot == slot
+
+
+def test_a_new_source_version_reprocesses_that_sources_scenes(monkeypatch):
+    import dataclasses
+
+    import rockcat.config as config
+
+    base = resolve({})
+    mer, image = base.pipeline_hash("rover", "mer"), base.pipeline_hash("rover", "image")
+    assert mer != image  # the scene's loader is part of its hash
+    real = config.sources()
+    bumped = {**real, "mer": dataclasses.replace(real["mer"], version=real["mer"].version + ".1")}
+    monkeypatch.setattr(config, "sources", lambda: bumped)
+    assert base.pipeline_hash("rover", "mer") != mer
+    assert base.pipeline_hash("rover", "image") == image

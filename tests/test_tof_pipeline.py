@@ -66,3 +66,19 @@ def test_rows_have_point_indices_into_the_raw_frame(mound_frames):
     assert np.all(state["length_m"].values >= state["width_m"].values)
     assert np.all(state["width_m"].values >= state["height_m"].values)
     assert np.all(state["volume_m3"].values > 0)
+
+
+def test_boulders_are_placed_in_the_capture_world_frame(mound_frames):
+    from rockcat.catalog.rows import rocks_table
+
+    for scene, truth in mound_frames:
+        state, _ = run_pipeline(scene, resolve({}))
+        rows = rocks_table(state, scene, "h", "r").to_pandas()
+        assert (rows.frame == "SENSOR_FRAME").all() and (rows.site_frame == "WORLD_FRAME").all()
+        s2w = np.asarray(scene.meta["sensor_to_world"])
+        world = rows[["x_m", "y_m", "z_m"]].to_numpy() @ s2w[:3, :3].T + s2w[:3, 3]
+        assert np.allclose(rows[["site_x_m", "site_y_m", "site_z_m"]].to_numpy(), world)
+        # the pile stands on the ground Z = 0 (Z down): every boulder lies above it, within
+        # the heap's height, and within the heap's radius of its axis
+        assert np.all(rows.site_z_m < 0.05) and np.all(rows.site_z_m > -truth["heap_height_m"] - 0.7)
+        assert np.all(np.hypot(rows.site_x_m, rows.site_y_m) < truth["heap_radius_m"] + 0.6)

@@ -1,4 +1,5 @@
-"""An XYZ product in the site or local-level frame is moved into the camera model's frame."""
+"""An XYZ product in the site or local-level frame is moved into the camera model's frame,
+and the catalogue places every rock in the site frame."""
 
 import re
 import shutil
@@ -8,6 +9,7 @@ import pdr
 import pytest
 
 from rockcat.camera import quaternion_matrix
+from rockcat.catalog.rows import rocks_table
 from rockcat.config import load_config
 from rockcat.errors import InputError
 from rockcat.plugin import sources
@@ -91,11 +93,12 @@ def test_a_site_frame_xyz_product_gives_the_same_rocks(small_archive, tmp_path):
     # a yaw of 30 deg about +Z (the rover stays level) and 21 m from the site origin
     _rewrite_in_site_frame(b / "archive", b"(-18.2,12.6,0.7)", b"(0.9659,0,0,0.2588)")
     cfg = load_config(None)
-    states = []
+    states, scenes_ab = [], []
     for d in (a, b):
         scene = [s for s in scan_roots([d / "archive"], sources()).scenes if s.kind == "rover"][0]
         state, _ = run_pipeline(scene, cfg)
         states.append(state)
+        scenes_ab.append(scene)
     ra, rb = states
     assert rb["xyz"].attrs["frame"] == "ROVER_FRAME" and rb["xyz"].attrs["product_frame"] == "SITE_FRAME"
     assert np.allclose(np.nan_to_num(ra["xyz"].values), np.nan_to_num(rb["xyz"].values), atol=2e-4)
@@ -103,3 +106,11 @@ def test_a_site_frame_xyz_product_gives_the_same_rocks(small_archive, tmp_path):
     np.testing.assert_array_equal(ra["rocks"].values, rb["rocks"].values)
     for col in ("range_m", "width_m", "height_m"):
         assert np.allclose(ra[col].values, rb[col].values, rtol=1e-3, atol=1e-3), col
+    # the catalogue places the rocks in the site frame: the rover 21 m out, yawed 30 deg
+    ta, tb = (rocks_table(st, sc, "h", "r").to_pandas() for st, sc in zip(states, scenes_ab))
+    assert (tb.frame == "ROVER_FRAME").all() and (tb.site_frame == "SITE_FRAME").all()
+    rover = ta[["x_m", "y_m", "z_m"]].to_numpy()
+    assert np.allclose(ta[["site_x_m", "site_y_m", "site_z_m"]].to_numpy(), rover)  # identity pose
+    r = quaternion_matrix((0.9659, 0, 0, 0.2588))
+    expect = rover @ r.T + np.array([-18.2, 12.6, 0.7])
+    assert np.allclose(tb[["site_x_m", "site_y_m", "site_z_m"]].to_numpy(), expect, atol=1e-3)

@@ -91,7 +91,7 @@ def plan(scenes: list[Scene], problems: list[ScanProblem], catalog: Catalog, con
             out.todo.append(s)
             continue
         pipeline = KIND_PIPELINE[s.kind]
-        same = rec["input_hash"] == s.input_hash and rec["pipeline_hash"] == config.pipeline_hash(pipeline)
+        same = rec["input_hash"] == s.input_hash and rec["pipeline_hash"] == config.pipeline_hash(pipeline, s.source)
         if same and rec["status"] == "ok":
             out.skipped[s.scene_id] = "unchanged"
         elif same and rec["status"] == "failed" and not retry_failed:

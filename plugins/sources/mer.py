@@ -28,7 +28,7 @@ import xarray as xr
 from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source, scan_guarded
-from rockcat.plugins.sources.mer_frames import rover_pose, to_camera_frame
+from rockcat.plugins.sources.mer_frames import rover_pose, to_camera_frame, to_site
 from rockcat.scene import Scene, hash_files
 
 #: MER product ID: sc, camera, sclk(9), type(3), site(2), drive(2), sequence(5), eye, filter, producer, version
@@ -299,6 +299,9 @@ def load(scene: Scene) -> xr.Dataset:
             xyz = to_camera_frame(xyz, xyz_frame, dparms.get("REFERENCE_COORD_SYSTEM_INDEX"), camera_frame,
                                   info.get("rover_pose"), xyz_path)
         frame = camera_frame if info.get("camera") else xyz_frame
+        site = to_site(frame, info.get("rover_pose"))
+        if site is not None:
+            attrs.update(to_site=json.dumps(site.tolist()), site_frame="SITE_FRAME")
         ds["xyz"] = (("y", "x", "xyz"), xyz, {"units": "m", "frame": frame, "axes": "x y z (z down)",
                                                "product_frame": xyz_frame})
     ds.attrs.update(attrs)

@@ -89,3 +89,16 @@ def to_camera_frame(xyz: np.ndarray, xyz_frame: str, xyz_index, camera_frame: st
     t = m_out.T @ (t_in - t_out)
     out = xyz.astype(np.float64) @ m.T + t
     return out.astype(np.float32)
+
+
+def to_site(frame: str, pose: dict | None) -> np.ndarray | None:
+    """Return the 4 x 4 matrix taking points in ``frame`` (one of ``FRAMES``) into the
+    site frame the rover pose refers to, or None without a pose."""
+    if pose is None or frame.upper() not in FRAMES:
+        return None
+    m, t = _to_rover(frame.upper(), pose, Path("-"))
+    r = quaternion_matrix(tuple(pose["quaternion"]))
+    out = np.eye(4)
+    out[:3, :3] = r @ m  # p_site = R p_rover + O, p_rover = m p + t
+    out[:3, 3] = r @ t + np.asarray(pose["offset"], float)
+    return out

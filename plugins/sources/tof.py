@@ -206,6 +206,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
         raise InputError(path, "no valid points (all NaN or infinite)")
     up = np.array([0.0, -1.0, 0.0])  # level sensor: y points down
     s2w = scene.meta.get("sensor_to_world")
+    site = {}
     if s2w is not None:
         m = np.asarray(s2w, float)
         if m.shape != (4, 4) or not np.isfinite(m).all():
@@ -213,6 +214,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
         world_up = np.asarray(scene.meta.get("world_up") or [0, 0, 1], float)
         up = m[:3, :3].T @ world_up
         up /= np.linalg.norm(up)
+        site = {"to_site": json.dumps(m.tolist()), "site_frame": "WORLD_FRAME"}
     idx = np.flatnonzero(valid).astype(np.int32)
     return xr.Dataset(
         {
@@ -221,9 +223,9 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
             "raw_index": (("point",), idx),
         },
         attrs={"scene_id": scene.scene_id, "source_path": str(path), "width": int(width), "height": int(height),
-               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME"},
+               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", **site},
     )
 
 
-SOURCE = Source(name="tof", version="1.0", scan=scan, load=load,
+SOURCE = Source(name="tof", version="1.1", scan=scan, load=load,
                 doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")

@@ -72,13 +72,20 @@ class PipelineConfig:
     source_names: tuple[str, ...]
     missing: tuple[str, ...] = ()  # slots with no installed plugin (pipeline unusable)
 
-    def describe(self, pipeline: str) -> dict[str, Any]:
-        """Return the JSON-safe description of one pipeline (what its hash covers)."""
-        return {"pipeline": pipeline, "stages": [r.describe() for r in self.pipelines.get(pipeline, ())]}
+    def describe(self, pipeline: str, source: str | None = None) -> dict[str, Any]:
+        """Return the JSON-safe description of one pipeline (what its hash covers) and,
+        with ``source``, of the source plugin that loads the scene (its state is the
+        pipeline's input)."""
+        out: dict[str, Any] = {"pipeline": pipeline, "stages": [r.describe() for r in self.pipelines.get(pipeline, ())]}
+        if source is not None:
+            plugin = sources().get(source)
+            out["source"] = {"name": source, "version": plugin.version if plugin else None}
+        return out
 
-    def pipeline_hash(self, pipeline: str) -> str:
-        """Return a 16-hex-digit hash of the pipeline's plugins, versions and parameters."""
-        text = json.dumps(self.describe(pipeline), sort_keys=True, default=str)
+    def pipeline_hash(self, pipeline: str, source: str | None = None) -> str:
+        """Return a 16-hex-digit hash of the pipeline's plugins, versions and parameters
+        (and of the scene's source plugin and version, with ``source``)."""
+        text = json.dumps(self.describe(pipeline, source), sort_keys=True, default=str)
         return hashlib.blake2b(text.encode(), digest_size=8).hexdigest()
 
     def to_json(self) -> str:

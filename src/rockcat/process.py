@@ -83,7 +83,7 @@ def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: in
             state, timings = run_pipeline(scene, config)
             t0 = time.perf_counter()
             pipeline = KIND_PIPELINE[scene.kind]
-            table = rocks_table(state, scene, config.pipeline_hash(pipeline), run_id)
+            table = rocks_table(state, scene, config.pipeline_hash(pipeline, scene.source), run_id)
             timings["catalog"] = time.perf_counter() - t0
             timings["total"] = time.perf_counter() - t_start
             artifacts = {}
@@ -134,8 +134,8 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "mission": safe_text(str(s.meta["mission"])) if s.meta.get("mission") is not None else None,
         "sol": s.meta.get("sol"),
         "input_hash": s.input_hash,
-        "pipeline_hash": config.pipeline_hash(pipeline),
-        "pipeline": json.dumps(config.describe(pipeline), sort_keys=True, default=str),
+        "pipeline_hash": config.pipeline_hash(pipeline, s.source),
+        "pipeline": json.dumps(config.describe(pipeline, s.source), sort_keys=True, default=str),
         "status": outcome.status,
         "error_type": outcome.error_type,
         "error": safe_text(outcome.error) if outcome.error else None,
