@@ -9,15 +9,15 @@ from rockcat.evaluate import evaluate
 from rockcat.evaluate_tof import ANY_SIZE
 
 
-def _boulder(i, points, dims, mound=False, exposed=0.8, flush=False):
+def _boulder(i, points, dims, mound=False, exposed=0.8, flush=False, range_m=3.0):
     return {"id": i, "point_indices": points, "dims_m": dims, "exposed_fraction": exposed, "mound": mound,
-            "flush": flush, "visible_points": len(points), "pixels_alone": len(points), "range_m": 3.0}
+            "flush": flush, "visible_points": len(points), "pixels_alone": len(points), "range_m": range_m}
 
 
 def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     boulders = [
         _boulder(1, list(range(0, 100)), [0.6, 0.5, 0.3]),               # found, dims 10 % over
-        _boulder(2, list(range(100, 200)), [0.5, 0.4, 0.3], flush=True),  # missed, nearly flush
+        _boulder(2, list(range(100, 200)), [0.5, 0.4, 0.3], flush=True, range_m=4.3),  # missed, flush, far
         _boulder(3, list(range(200, 300)), [0.7, 0.6, 0.4], mound=True),  # a mound, reported
         _boulder(4, list(range(300, 340)), [0.3, 0.2, 0.1]),              # undersize: outside the domain
     ]
@@ -42,4 +42,5 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     anysize = rep[ANY_SIZE]
     assert (anysize["tp"], anysize["fp"], anysize["fn"]) == (1, 3, 1)
     assert rep["nearly flush"]["fn"] == 1 and rep["nearly flush"]["tp"] == 0
+    assert (rep["far (> 4 m)"]["tp"], rep["far (> 4 m)"]["fn"]) == (0, 1)  # the SR4030 measures to 5 m
     assert rep["mounds"] == {"total": 1, "reported": 1}

@@ -11,7 +11,9 @@ user runs is ``WHERE length_m >= 0.4``; the rover evaluation treats widths the s
 way). The subset ``all detections, any size`` counts every unmatched detection, as
 a check on that rule. Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
-would show alone... approximated by visible/alone < 0.5), far (range > 5 m).
+would show alone: visible / alone < 0.5) and far (range > ``far_m``, 4 m: the SR4030
+measures to 5 m, unambiguous at its 30 MHz modulation; from 4 m its pixels lie 1.7 cm
+apart and the range noise passes 1 cm).
 """
 
 from __future__ import annotations
@@ -28,11 +30,12 @@ def _iou(a: set[int], b: set[int]) -> float:
 
 
 def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: float = 0.3,
-                 min_visible_points: int = 20) -> dict:
+                 min_visible_points: int = 20, far_m: float = 4.0) -> dict:
     """Return per-subset tallies and the median principal-dimension error."""
     from rockcat.evaluate import Tally
 
     tallies: dict[str, Tally] = {}
+    far = f"far (> {far_m:g} m)"
     dim_err: list[float] = []
     mound_reported = mound_total = 0
 
@@ -82,8 +85,8 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 keys.append("nearly flush")
             if b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5:
                 keys.append("partly hidden / edge-on")
-            if b["range_m"] > 5.0:
-                keys.append("far (> 5 m)")
+            if b["range_m"] > far_m:
+                keys.append(far)
             for k in keys:
                 add(k, one)
         for j in range(len(det_sets)):
@@ -91,7 +94,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 add(ANY_SIZE, Tally(fp=1))
                 if not det_dims[j][0] < min_size_m:  # an unmeasured (NaN) detection counts too
                     add("all", Tally(fp=1))
-    order = ["all", ANY_SIZE, "nearly flush", "partly hidden / edge-on", "far (> 5 m)"]
+    order = ["all", ANY_SIZE, "nearly flush", "partly hidden / edge-on", far]
     out = {k: tallies[k].report() for k in order if k in tallies}
     for v in out.values():
         v["median_dim_rel_err"] = v.pop("median_width_rel_err")
