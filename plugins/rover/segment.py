@@ -9,6 +9,7 @@ import numpy as np
 import xarray as xr
 
 from rockcat.plugin import Stage
+from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.meanshift import segment
 
 
@@ -16,7 +17,7 @@ from rockcat.plugins.rover.meanshift import segment
 class SegmentParams:
     """Mean-shift parameters; defaults are EDISON's, as used by Di et al."""
 
-    spatial_radius: float = field(default=7.0, metadata={"help": "spatial bandwidth hs (px)"})
+    spatial_radius: float = field(default=7.0, metadata={"help": "spatial bandwidth hs (full-resolution px)"})
     range_radius: float = field(default=6.5, metadata={"help": "range bandwidth hr (8-bit grey levels)"})
     min_region: int = field(default=50, metadata={"help": "smallest region kept (px)"})
     scaling: Literal["percentile", "linear"] = field(
@@ -47,6 +48,7 @@ def to_8bit(dn: np.ndarray, params: SegmentParams) -> np.ndarray:
 
 def run(state: xr.Dataset, params: SegmentParams) -> xr.Dataset:
     """Add ``image8`` (uint8) and ``segments`` (int32 labels 0..n-1) to the state."""
+    params = scaled(params, state, lengths=("spatial_radius",))  # min_region: a sample size, kept
     img8 = to_8bit(state["image_dn"].values, params)
     labels = segment(img8, params.spatial_radius, params.range_radius, params.min_region,
                      params.speedup, params.bright_quirk, params.fusion_passes)
@@ -59,7 +61,7 @@ def run(state: xr.Dataset, params: SegmentParams) -> xr.Dataset:
 STAGE = Stage(
     name="meanshift",
     slot="rover/segment",
-    version="1.1",
+    version="1.2",
     params=SegmentParams,
     run=run,
     doc="EDISON-style joint spatial-range mean shift (flat kernel), region fusion and pruning",

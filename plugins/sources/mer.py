@@ -176,6 +176,17 @@ def _camera(meta) -> dict | None:
             "frame": str(g.get("REFERENCE_COORD_SYSTEM_NAME", "ROVER_FRAME")), "model_type": str(g.get("MODEL_TYPE", "CAHV"))}
 
 
+def _pixel_averaging(meta) -> list[int] | None:
+    """Return the on-board binning (PIXEL_AVERAGING_HEIGHT, _WIDTH of
+    INSTRUMENT_STATE_PARMS; [2, 2] for a 512 x 512 Navcam frame), or None."""
+    g = meta.get("INSTRUMENT_STATE_PARMS") or {}
+    try:
+        hw = [int(_num(g["PIXEL_AVERAGING_HEIGHT"])), int(_num(g["PIXEL_AVERAGING_WIDTH"]))]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return hw if all(1 <= v <= 64 for v in hw) else None
+
+
 def label_meta(path: Path, meta) -> dict[str, Any]:
     """Return the JSON-safe scene metadata rockcat takes from an FFL label."""
     rmc = meta.get("ROVER_MOTION_COUNTER") or ()
@@ -194,6 +205,7 @@ def label_meta(path: Path, meta) -> dict[str, Any]:
         "camera": _camera(meta),
     }
     out["rover_pose"] = rover_pose(meta)
+    out["pixel_averaging"] = _pixel_averaging(meta)
     q = rover_cs.get("ORIGIN_ROTATION_QUATERNION")
     if q is not None and len(q) == 4 and (out["camera"] or {}).get("frame") == "ROVER_FRAME":
         out["to_level"] = quaternion_matrix(tuple(float(x) for x in q)).tolist()
@@ -275,6 +287,8 @@ def load(scene: Scene) -> xr.Dataset:
         attrs["camera"] = json.dumps(info["camera"])
     if info.get("to_level"):
         attrs["to_level"] = json.dumps(info["to_level"])
+    if info.get("pixel_averaging") and info["pixel_averaging"] != [1, 1]:  # pixel parameters scale
+        attrs["pixel_scale"] = float(np.prod(info["pixel_averaging"])) ** -0.5
     ds = xr.Dataset({"image_dn": (("y", "x"), dn, {"units": "DN"})})
     if info.get("xyz_path"):
         xyz_path = root / info["xyz_path"]

@@ -48,6 +48,7 @@ def product_ids(seed: int) -> tuple[str, str, int, int, int, int]:
 def _common(pid: str, sclk: int, sol: int, site: int, drive: int, scene: RoverScene) -> list:
     start = J2000 + timedelta(seconds=sclk)
     rmc = (site, drive, 0, 0, 0)
+    binning = max(1, round(1024 / scene.dn.shape[0]))  # a 45 deg Navcam frame under 1024 px is binned on board
     cam = scene.camera
     return [
         ("DATA_SET_ID", '"MER2-M-NAVCAM-4-LINEARIZED-OPS-V1.0"'),
@@ -66,6 +67,8 @@ def _common(pid: str, sclk: int, sol: int, site: int, drive: int, scene: RoverSc
         ("ORIGIN_ROTATION_QUATERNION", (1.0, 0.0, 0.0, 0.0)), ("POSITIVE_AZIMUTH_DIRECTION", "CLOCKWISE"),
         ("POSITIVE_ELEVATION_DIRECTION", "UP"), ("REFERENCE_COORD_SYSTEM_INDEX", site),
         ("REFERENCE_COORD_SYSTEM_NAME", "SITE_FRAME"), ("END_GROUP", "ROVER_COORDINATE_SYSTEM"),
+        ("GROUP", "INSTRUMENT_STATE_PARMS"), ("PIXEL_AVERAGING_HEIGHT", binning),
+        ("PIXEL_AVERAGING_WIDTH", binning), ("END_GROUP", "INSTRUMENT_STATE_PARMS"),
         ("GROUP", "SITE_DERIVED_GEOMETRY_PARMS"),
         ("INSTRUMENT_AZIMUTH", f"{scene.info['camera_azimuth_deg']:.4f} <deg>"),
         ("INSTRUMENT_ELEVATION", f"{scene.info['camera_elevation_deg']:.4f} <deg>"),
