@@ -131,7 +131,30 @@ def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray, int, int]:
         raise InputError(path, f"PCD data holds {xyz.shape[0]} points, header says {n}")
     if width is None:
         width, height = xyz.shape[0], 1
+    else:
+        xyz = _into_sensor_frame(path, xyz, hdr.get("VIEWPOINT"))
     return xyz, inten, width, height
+
+
+def _into_sensor_frame(path: Path, xyz: np.ndarray, viewpoint: list[str] | None) -> np.ndarray:
+    """Return the points in the sensor's frame. A PCD's ``VIEWPOINT tx ty tz qw qx qy qz``
+    is the pose of the sensor in the points' frame (PCL; default ``0 0 0 1 0 0 0``, the
+    points already in the sensor frame): p_sensor = R(q)^T (p - t). The method needs
+    the sensor at the origin (ranges, normals turned toward it)."""
+    if viewpoint is None:
+        return xyz
+    try:
+        v = np.array([float(x) for x in viewpoint])
+    except ValueError:
+        raise InputError(path, f"PCD VIEWPOINT is not numbers: {' '.join(viewpoint)}") from None
+    if v.size != 7 or not np.isfinite(v).all() or np.linalg.norm(v[3:]) < 1e-9:
+        raise InputError(path, f"PCD VIEWPOINT needs tx ty tz qw qx qy qz, got {' '.join(viewpoint)}")
+    if np.allclose(v, [0, 0, 0, 1, 0, 0, 0]):
+        return xyz
+    from rockcat.camera import quaternion_matrix
+
+    r = quaternion_matrix(tuple(v[3:]))
+    return ((xyz.astype(np.float64) - v[:3]) @ r).astype(np.float32)
 
 
 def _capture_info(folder: Path) -> dict:

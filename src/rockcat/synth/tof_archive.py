@@ -14,15 +14,17 @@ from rockcat.synth.tof import HEIGHT, WIDTH, render_frame
 SITES = ("north-pit", "bench-3", "stope-12")
 
 
-def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "binary") -> None:
+def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "binary",
+              viewpoint: tuple[float, ...] = (0, 0, 0, 1, 0, 0, 0)) -> None:
     """Write an organized PCD (``x y z intensity`` float32, WIDTH x HEIGHT) in ``ascii``
-    or ``binary``; NaN marks pixels without a return, as organized PCDs do."""
+    or ``binary``; NaN marks pixels without a return, as organized PCDs do. ``viewpoint``:
+    the sensor pose in the points' frame (tx ty tz qw qx qy qz, PCL's VIEWPOINT)."""
     h, w = xyz.shape[:2]
     data = np.concatenate([xyz.reshape(-1, 3), intensity.reshape(-1, 1)], axis=1).astype("<f4")
     header = (
         "# .PCD v0.7 - Point Cloud Data file format\n"
         "VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
-        f"WIDTH {w}\nHEIGHT {h}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {w * h}\nDATA {fmt}\n"
+        f"WIDTH {w}\nHEIGHT {h}\nVIEWPOINT {' '.join(f'{v:.9g}' for v in viewpoint)}\nPOINTS {w * h}\nDATA {fmt}\n"
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "wb") as f:
