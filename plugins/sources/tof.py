@@ -33,6 +33,9 @@ from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.scene import Scene, hash_files
 
 MAX_POINTS = 20_000_000
+#: Without ``units`` in capture.json, a frame whose points lie a median of more than this
+#: many units from the sensor is in millimetres (TOF cameras measure up to tens of metres).
+MM_IF_MEDIAN_OVER = 100.0
 _HEADER_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 
 
@@ -167,6 +170,8 @@ def _capture_info(folder: Path) -> dict:
         raise InputError(f, f"capture.json is not valid JSON ({e})") from None
     if not isinstance(info, dict):
         raise InputError(f, "capture.json is not a JSON object")
+    if info.get("units") not in (None, "m", "mm"):
+        raise InputError(f, f"capture.json units {info['units']!r}: rockcat reads \"m\" or \"mm\"")
     return info
 
 
@@ -204,7 +209,7 @@ def _scene(root: Path, f: Path, frames: list[Path] | None = None, source: str = 
         scene_id=f"tof:{pid}", kind="tof", source=source, root=str(root),
         paths=tuple(str(p.relative_to(root)) for p in inputs), input_hash=hash_files(inputs),
         meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
-              "acquired_at": _when(info, f.parent), "units": info.get("units", "m"),
+              "acquired_at": _when(info, f.parent), "units": info.get("units"),
               "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up"),
               "frames": len(frames) if frames else 1},
     )
@@ -221,7 +226,13 @@ def load(scene: Scene) -> xr.Dataset:
 
 def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: int, height: int) -> xr.Dataset:
     """The scene state of a frame's points (``xyz`` in the file's units)."""
-    scale = 0.001 if scene.meta.get("units") == "mm" else 1.0
+    units = scene.meta.get("units")
+    if units is None:  # no capture.json word on it: a TOF camera measures metres, not thousands of them
+        with np.errstate(invalid="ignore"):
+            r = np.linalg.norm(xyz, axis=1)
+        r = r[np.isfinite(r)]
+        units = "mm" if r.size and float(np.median(r)) > MM_IF_MEDIAN_OVER else "m"
+    scale = 0.001 if units == "mm" else 1.0
     with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
         xyz = xyz * scale
     valid = np.isfinite(xyz).all(axis=1) & np.isfinite(inten) & (np.abs(xyz) < 1e3).all(axis=1)
@@ -246,7 +257,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
             "raw_index": (("point",), idx),
         },
         attrs={"scene_id": scene.scene_id, "source_path": str(path), "width": int(width), "height": int(height),
-               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", **site},
+               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", "units": units, **site},
     )
 
 
