@@ -51,17 +51,26 @@ def _site_index(value) -> int | None:
         return None
 
 
-def _to_rover(frame: str, pose: dict | None, path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Return (M, t) with p_rover = M p + t for points given in ``frame``."""
+def _rover_from(frame: str, pose: dict | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return (M, t) with p_rover = M p + t for points given in ``frame`` (one of
+    ``FRAMES``), or None when that needs a rover pose and there is none."""
     if frame == "ROVER_FRAME":
         return np.eye(3), np.zeros(3)
     if pose is None:
-        raise InputError(path, f"XYZ is in {frame} but the image label has no ROVER_COORDINATE_SYSTEM "
-                               "(rover pose) to relate it to the camera model")
+        return None
     r = quaternion_matrix(tuple(pose["quaternion"]))
     if frame == "LOCAL_LEVEL_FRAME":
         return r.T, np.zeros(3)
     return r.T, -r.T @ np.asarray(pose["offset"], float)
+
+
+def _to_rover(frame: str, pose: dict | None, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """``_rover_from``, or :class:`InputError` naming ``path`` without the pose it needs."""
+    out = _rover_from(frame, pose)
+    if out is None:
+        raise InputError(path, f"XYZ is in {frame} but the image label has no ROVER_COORDINATE_SYSTEM "
+                               "(rover pose) to relate it to the camera model")
+    return out
 
 
 def to_camera_frame(xyz: np.ndarray, xyz_frame: str, xyz_index, camera_frame: str, pose: dict | None,
@@ -96,7 +105,7 @@ def to_site(frame: str, pose: dict | None) -> np.ndarray | None:
     site frame the rover pose refers to, or None without a pose."""
     if pose is None or frame.upper() not in FRAMES:
         return None
-    m, t = _to_rover(frame.upper(), pose, Path("-"))
+    m, t = _rover_from(frame.upper(), pose)
     r = quaternion_matrix(tuple(pose["quaternion"]))
     out = np.eye(4)
     out[:3, :3] = r @ m  # p_site = R p_rover + O, p_rover = m p + t
