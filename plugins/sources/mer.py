@@ -10,8 +10,10 @@ root is refused.
 
 Scene state: ``image_dn`` (float32 DN, NaN for MISSING/INVALID_CONSTANT pixels) and,
 with an XYZ product, ``xyz`` (float32 metres, NaN for the (0,0,0) nulls), moved from the
-frame its label names into the camera model's frame (``mer_frames``). Attributes carry the CAHV model (``camera``), the rover-to-site rotation
-(``to_level``) and the label metadata.
+frame its label names into the camera model's frame (``mer_frames``). Attributes carry
+the CAHV model (``camera``), the rover-to-site rotation (``to_level``), the transform
+into the site frame (``to_site``), the pixel scale of a binned product
+(``pixel_scale``) and the label metadata.
 """
 
 from __future__ import annotations

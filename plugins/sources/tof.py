@@ -28,6 +28,7 @@ from typing import Iterable
 import numpy as np
 import xarray as xr
 
+from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.scene import Scene, hash_files
@@ -154,8 +155,6 @@ def _into_sensor_frame(path: Path, xyz: np.ndarray, viewpoint: list[str] | None)
         raise InputError(path, f"PCD VIEWPOINT needs tx ty tz qw qx qy qz, got {' '.join(viewpoint)}")
     if np.allclose(v, [0, 0, 0, 1, 0, 0, 0]):
         return xyz
-    from rockcat.camera import quaternion_matrix
-
     r = quaternion_matrix(tuple(v[3:]))
     return ((xyz.astype(np.float64) - v[:3]) @ r).astype(np.float32)
 
