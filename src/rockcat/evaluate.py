@@ -8,9 +8,10 @@ neither way, an unmatched detection counts as a false positive when its own metr
 size and range fall in the domain (image-only detections: always). Reported per
 scene kind and size bin, for steep-terrain scenes and touching rocks separately, and
 for the rocks at least 0.05 m tall — the paper's own definition of a rock, its merge
-dropping candidates of less height difference (every unmatched detection counts as
-a false positive there too) — with the median relative width and height errors of
-matched rocks.
+dropping candidates of less height difference — and for the rocks seen by at least
+50 pixels — the paper's minimum region, under which a rock cannot be a segment of its
+own (every unmatched detection counts as a false positive in both) — with the median
+relative width and height errors of matched rocks.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ from rockcat.errors import RockcatError
 SIZE_BINS = (0.10, 0.20, 0.40, 0.80, np.inf)
 MIN_HEIGHT_M = 0.05  # Di et al.'s own cut: candidates with less height difference are dropped
 TALL = "rocks >= 0.05 m tall"
+MIN_SEEN_PX = 50  # Di et al.'s minimum region: a rock seen by fewer pixels is no mean-shift region of its own
+SEEN = "rocks seen by >= 50 px"
 
 
 @dataclass
@@ -137,6 +140,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
         matched_t = {p[0]: p[1] for p in pairs}
         matched_d = {p[1]: p[0] for p in pairs}
         in_domain = {i: r["width_m"] >= min_width_m and r["range_m"] <= max_range_m for i, r in rocks_t.items()}
+        seen_px = np.bincount(inst.ravel(), minlength=n_t + 1)
         scene_t = Tally()
         for i, r in rocks_t.items():
             if not in_domain[i]:
@@ -148,6 +152,8 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
                 keys.append(f"{mode}/touching rocks")
             if r["height_m"] >= MIN_HEIGHT_M:
                 keys.append(f"{mode}/{TALL}")
+            if seen_px[i] >= MIN_SEEN_PX:
+                keys.append(f"{mode}/{SEEN}")
             one = Tally()
             if i in matched_t:
                 one.tp = 1
@@ -170,6 +176,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
                 fp = Tally(fp=1)
                 tally(f"{mode}/all").add(fp)
                 tally(f"{mode}/{TALL}").add(fp)  # merge keeps only rocks that tall
+                tally(f"{mode}/{SEEN}").add(fp)
                 w = d.width_m if metric_ok else None
                 if w is not None:
                     tally(f"{mode}/{_bin(w)}").add(fp)
