@@ -32,14 +32,22 @@ def test_another_tof_sensor_sees_the_same_pile():
     assert 0.005 < np.median(d) < 0.05  # about the SR4030-like noise again (~1 cm at 4 m)
 
 
+def test_the_sensor_can_stand_farther_from_the_pile():
+    near, far = render_frame(5), render_frame(5, distance=(6.5, 6.5))
+    assert 3.2 <= near.info["sensor_distance_m"] <= 5.0 and abs(far.info["sensor_distance_m"] - 6.5) < 1e-9
+    seen = [b for b in far.boulders if b["visible_points"] > 20]
+    assert seen and all(b["range_m"] > 4.0 for b in seen)  # every boulder in the "far" class
+    assert np.nanmedian(np.linalg.norm(far.xyz, axis=-1)) > np.nanmedian(np.linalg.norm(near.xyz, axis=-1))
+
+
 def test_cli_writes_the_sensor_into_capture_and_truth(tmp_path):
     from rockcat.cli import main
 
     assert main(["synth", str(tmp_path), "--rover", "0", "--tof", "1", "--seed", "4", "--tof-pixels", "88x72",
-                 "--tof-noise-scale", "1.5"]) == 0
+                 "--tof-noise-scale", "1.5", "--tof-distance", "5.5,6.0"]) == 0
     cap = json.loads(next(tmp_path.rglob("capture.json")).read_text())
     truth = json.loads(next((tmp_path / "truth" / "tof").glob("*.json")).read_text())
     assert (cap["width"], cap["height"]) == (truth["width"], truth["height"]) == (88, 72)
-    assert truth["range_noise_scale"] == 1.5
+    assert truth["range_noise_scale"] == 1.5 and 5.5 <= truth["sensor_distance_m"] <= 6.0
     head = read_pcd_header(next(tmp_path.rglob("*.pcd")))
     assert (int(head["WIDTH"][0]), int(head["HEIGHT"][0])) == (88, 72)

@@ -128,13 +128,25 @@ def _pixels(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _span(text: str) -> tuple[float, float]:
+    """Parse ``LO,HI`` (metres, 0 < LO <= HI) into a tuple."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO,HI in metres, e.g. 5.5,7.0, not {text!r}") from None
+    if not 0 < lo <= hi <= 100:
+        raise argparse.ArgumentTypeError(f"distance {lo},{hi} m: need 0 < LO <= HI <= 100")
+    return lo, hi
+
+
 def cmd_synth(args) -> int:
     from rockcat.synth.archive import synth
 
     t0 = time.perf_counter()
     sensor = {} if args.stereo_noise is None else {"stereo_noise": args.stereo_noise}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
-                tof_pixels=args.tof_pixels, tof_noise_scale=args.tof_noise_scale, **sensor)
+                tof_pixels=args.tof_pixels, tof_noise_scale=args.tof_noise_scale, tof_distance=args.tof_distance,
+                **sensor)
     dt = time.perf_counter() - t0
     per = [r["total_s"] for r in res]
     print(f"wrote {len(res)} scenes to {args.out}/archive (truth in {args.out}/truth) in {dt:.1f} s"
@@ -267,6 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="TOF sensor size over the same field of view (default 176x144, an SR4030)")
     s.add_argument("--tof-noise-scale", type=float, default=1.0, metavar="X",
                    help="TOF range noise x the SR4030-like model (default 1)")
+    s.add_argument("--tof-distance", type=_span, default=(3.2, 5.0), metavar="LO,HI",
+                   help="TOF sensor distance from the heap's axis, drawn per frame (m; default 3.2,5.0)")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")

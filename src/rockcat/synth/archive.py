@@ -133,11 +133,12 @@ def write_rover(out: Path, seed: int, size: int = 1024, stereo_noise: float = ST
 
 def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quicklook: bool = False,
           stereo_noise: float = STEREO_NOISE, tof_pixels: tuple[int, int] | None = None,
-          tof_noise_scale: float = 1.0) -> list[dict]:
+          tof_noise_scale: float = 1.0, tof_distance: tuple[float, float] = (3.2, 5.0)) -> list[dict]:
     """Write ``rover`` rover scenes and ``tof`` TOF frames under ``out``; return per-scene info.
 
     ``stereo_noise`` (1/m): rover XYZ range noise sigma = k r^2; ``tof_pixels`` (width, height)
-    and ``tof_noise_scale``: another TOF sensor over the same field of view (robustness sets)."""
+    and ``tof_noise_scale``: another TOF sensor over the same field of view; ``tof_distance``
+    (m): the sensor's distance from the heap (robustness sets)."""
     out = Path(out)
     results = []
     for i in range(rover):
@@ -154,5 +155,6 @@ def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quickloo
 
         for i in range(tof):
             results.append(write_tof(out, seed * 1000 + i, quicklook=quicklook and i == 0,
-                                     pixels=tof_pixels or (WIDTH, HEIGHT), noise_scale=tof_noise_scale))
+                                     pixels=tof_pixels or (WIDTH, HEIGHT), noise_scale=tof_noise_scale,
+                                     distance=tof_distance))
     return results

@@ -38,8 +38,8 @@ class TofFrame:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def _sensor(rng, aim_height):
-    dist = rng.uniform(3.2, 5.0)
+def _sensor(rng, aim_height, distance=(3.2, 5.0)):
+    dist = rng.uniform(*distance)
     height = rng.uniform(2.0, 2.8)  # machine-mounted, looking down at the pile face
     az = rng.uniform(0, 2 * np.pi)
     pos = np.array([-dist * np.cos(az), -dist * np.sin(az), -height])
@@ -54,14 +54,15 @@ def _sensor(rng, aim_height):
 
 
 def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-                 noise_scale: float = 1.0) -> TofFrame:
+                 noise_scale: float = 1.0, distance: tuple[float, float] = (3.2, 5.0)) -> TofFrame:
     """Render the capture of ``seed`` (deterministic) on a sensor of ``pixels`` (width, height)
-    over the same field of view, with range noise ``noise_scale`` x the SR4030-like model."""
+    over the same field of view, with range noise ``noise_scale`` x the SR4030-like model,
+    the sensor ``distance`` (m, a uniform range) from the heap's axis."""
     width, height = pixels
     rng = np.random.default_rng(seed)
     heap_h = rng.uniform(1.0, 1.6)
     heap_r = rng.uniform(1.8, 2.4)
-    pos, rot = _sensor(rng, 0.35 * heap_h)
+    pos, rot = _sensor(rng, 0.35 * heap_h, distance)
     # heap heightfield: a broad mound with cobbles
     cell = 0.02
     n = 300
@@ -203,4 +204,5 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
     s2w[:3, :3] = rot
     s2w[:3, 3] = pos
     return TofFrame(xyz=xyz, intensity=inten, instance=inst, boulders=boulders, sensor_to_world=s2w,
-                    info={"heap_height_m": heap_h, "heap_radius_m": heap_r, "mound": want_mound})
+                    info={"heap_height_m": heap_h, "heap_radius_m": heap_r, "mound": want_mound,
+                          "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})

@@ -37,12 +37,12 @@ def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "bi
 
 
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-              noise_scale: float = 1.0) -> dict:
+              noise_scale: float = 1.0, distance: tuple[float, float] = (3.2, 5.0)) -> dict:
     """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth, on a
     sensor of ``pixels`` (width, height) with ``noise_scale`` x the SR4030-like range noise."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(50_000 + seed)
-    frame = render_frame(seed, pixels=pixels, noise_scale=noise_scale)
+    frame = render_frame(seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
     width, height = pixels
     site = SITES[seed % len(SITES)]
     when = datetime(2026, 3, 1, tzinfo=timezone.utc) + timedelta(hours=int(seed) * 7, minutes=int(rng.integers(0, 60)))
