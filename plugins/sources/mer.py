@@ -193,7 +193,6 @@ def label_meta(path: Path, meta) -> dict[str, Any]:
     """Return the JSON-safe scene metadata rockcat takes from an FFL label."""
     rmc = meta.get("ROVER_MOTION_COUNTER") or ()
     site_geom = meta.get("SITE_DERIVED_GEOMETRY_PARMS") or {}
-    rover_cs = meta.get("ROVER_COORDINATE_SYSTEM") or {}
     out: dict[str, Any] = {
         "product_id": str(meta.get("PRODUCT_ID", path.stem)).strip('"'),
         "mission": str(meta.get("INSTRUMENT_HOST_ID", "MER")).strip('"'),
@@ -206,11 +205,10 @@ def label_meta(path: Path, meta) -> dict[str, Any]:
         "solar_elevation_deg": float(_num(site_geom["SOLAR_ELEVATION"])) if "SOLAR_ELEVATION" in site_geom else None,
         "camera": _camera(meta),
     }
-    out["rover_pose"] = rover_pose(meta)
+    out["rover_pose"] = pose = rover_pose(meta)
     out["pixel_averaging"] = _pixel_averaging(meta)
-    q = rover_cs.get("ORIGIN_ROTATION_QUATERNION")
-    if q is not None and len(q) == 4 and (out["camera"] or {}).get("frame") == "ROVER_FRAME":
-        out["to_level"] = quaternion_matrix(tuple(float(x) for x in q)).tolist()
+    if pose is not None and (out["camera"] or {}).get("frame") == "ROVER_FRAME":
+        out["to_level"] = quaternion_matrix(tuple(pose["quaternion"])).tolist()
     mc = meta.get("IMAGE", {}).get("MISSING_CONSTANT") if meta.get("IMAGE") else None
     out["missing_constant"] = float(_num(mc)) if mc is not None else 0.0
     ic = meta.get("IMAGE", {}).get("INVALID_CONSTANT") if meta.get("IMAGE") else None

@@ -25,19 +25,25 @@ from rockcat.errors import InputError
 FRAMES = ("ROVER_FRAME", "SITE_FRAME", "LOCAL_LEVEL_FRAME")
 
 
-def rover_pose(meta) -> dict | None:
-    """Return the rover pose of an image label (``offset`` m, ``quaternion``, ``site``
-    index of the site frame it refers to), or None when the label has none."""
-    g = meta.get("ROVER_COORDINATE_SYSTEM") or {}
-    q, o = g.get("ORIGIN_ROTATION_QUATERNION"), g.get("ORIGIN_OFFSET_VECTOR")
+def _floats(value, n: int) -> list[float] | None:
+    """Return ``value`` as ``n`` finite floats, or None."""
     try:
-        q = [float(v) for v in q]
-        o = [float(v) for v in o]
+        out = [float(v) for v in value]
     except (TypeError, ValueError):
         return None
-    if len(q) != 4 or len(o) != 3 or not np.all(np.isfinite(q + o)) or np.linalg.norm(q) == 0:
+    return out if len(out) == n and np.all(np.isfinite(out)) else None
+
+
+def rover_pose(meta) -> dict | None:
+    """Return the rover pose of an image label (``quaternion``; ``offset`` m, None when the
+    label gives none; ``site`` index of the site frame it refers to), or None when the
+    label has no usable rotation."""
+    g = meta.get("ROVER_COORDINATE_SYSTEM") or {}
+    q = _floats(g.get("ORIGIN_ROTATION_QUATERNION"), 4)
+    if q is None or np.linalg.norm(q) == 0:
         return None
-    return {"offset": o, "quaternion": q, "site": _site_index(g.get("REFERENCE_COORD_SYSTEM_INDEX"))}
+    return {"quaternion": q, "offset": _floats(g.get("ORIGIN_OFFSET_VECTOR"), 3),
+            "site": _site_index(g.get("REFERENCE_COORD_SYSTEM_INDEX"))}
 
 
 def _site_index(value) -> int | None:
@@ -56,7 +62,7 @@ def _rover_from(frame: str, pose: dict | None) -> tuple[np.ndarray, np.ndarray] 
     ``FRAMES``), or None when that needs a rover pose and there is none."""
     if frame == "ROVER_FRAME":
         return np.eye(3), np.zeros(3)
-    if pose is None:
+    if pose is None or (frame == "SITE_FRAME" and pose["offset"] is None):
         return None
     r = quaternion_matrix(tuple(pose["quaternion"]))
     if frame == "LOCAL_LEVEL_FRAME":
@@ -69,7 +75,7 @@ def _to_rover(frame: str, pose: dict | None, path: Path) -> tuple[np.ndarray, np
     out = _rover_from(frame, pose)
     if out is None:
         raise InputError(path, f"XYZ is in {frame} but the image label has no ROVER_COORDINATE_SYSTEM "
-                               "(rover pose) to relate it to the camera model")
+                               "(rover pose with its offset) to relate it to the camera model")
     return out
 
 
@@ -103,7 +109,7 @@ def to_camera_frame(xyz: np.ndarray, xyz_frame: str, xyz_index, camera_frame: st
 def to_site(frame: str, pose: dict | None) -> np.ndarray | None:
     """Return the 4 x 4 matrix taking points in ``frame`` (one of ``FRAMES``) into the
     site frame the rover pose refers to, or None without a pose."""
-    if pose is None or frame.upper() not in FRAMES:
+    if pose is None or pose["offset"] is None or frame.upper() not in FRAMES:
         return None
     m, t = _rover_from(frame.upper(), pose)
     r = quaternion_matrix(tuple(pose["quaternion"]))
