@@ -143,10 +143,10 @@ def cmd_synth(args) -> int:
     from rockcat.synth.archive import synth
 
     t0 = time.perf_counter()
-    sensor = {} if args.stereo_noise is None else {"stereo_noise": args.stereo_noise}
+    given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "noise_scale": args.tof_noise_scale,
+             "distance": args.tof_distance}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
-                tof_pixels=args.tof_pixels, tof_noise_scale=args.tof_noise_scale, tof_distance=args.tof_distance,
-                **sensor)
+                **{k: v for k, v in given.items() if v is not None})
     dt = time.perf_counter() - t0
     per = [r["total_s"] for r in res]
     print(f"wrote {len(res)} scenes to {args.out}/archive (truth in {args.out}/truth) in {dt:.1f} s"
@@ -277,9 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="rover XYZ range noise sigma = K r^2 (1/m; default 0.0005: 5 cm at 10 m)")
     s.add_argument("--tof-pixels", type=_pixels, default=None, metavar="WxH",
                    help="TOF sensor size over the same field of view (default 176x144, an SR4030)")
-    s.add_argument("--tof-noise-scale", type=float, default=1.0, metavar="X",
+    s.add_argument("--tof-noise-scale", type=float, default=None, metavar="X",
                    help="TOF range noise x the SR4030-like model (default 1)")
-    s.add_argument("--tof-distance", type=_span, default=(3.2, 5.0), metavar="LO,HI",
+    s.add_argument("--tof-distance", type=_span, default=None, metavar="LO,HI",
                    help="TOF sensor distance from the heap's axis, drawn per frame (m; default 3.2,5.0)")
     s.set_defaults(func=cmd_synth)
 

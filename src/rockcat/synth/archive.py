@@ -132,13 +132,12 @@ def write_rover(out: Path, seed: int, size: int = 1024, stereo_noise: float = ST
 
 
 def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quicklook: bool = False,
-          stereo_noise: float = STEREO_NOISE, tof_pixels: tuple[int, int] | None = None,
-          tof_noise_scale: float = 1.0, tof_distance: tuple[float, float] = (3.2, 5.0)) -> list[dict]:
+          stereo_noise: float = STEREO_NOISE, **tof_sensor) -> list[dict]:
     """Write ``rover`` rover scenes and ``tof`` TOF frames under ``out``; return per-scene info.
 
-    ``stereo_noise`` (1/m): rover XYZ range noise sigma = k r^2; ``tof_pixels`` (width, height)
-    and ``tof_noise_scale``: another TOF sensor over the same field of view; ``tof_distance``
-    (m): the sensor's distance from the heap (robustness sets)."""
+    ``stereo_noise`` (1/m): rover XYZ range noise sigma = k r^2; ``tof_sensor``: another TOF
+    sensor, as ``write_tof``'s ``pixels`` (width, height over the same field of view),
+    ``noise_scale`` and ``distance`` (m from the heap) — the robustness sets."""
     out = Path(out)
     results = []
     for i in range(rover):
@@ -150,11 +149,8 @@ def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quickloo
         info.pop("scene")
         results.append(info)
     if tof:
-        from rockcat.synth.tof import HEIGHT, WIDTH
         from rockcat.synth.tof_archive import write_tof
 
         for i in range(tof):
-            results.append(write_tof(out, seed * 1000 + i, quicklook=quicklook and i == 0,
-                                     pixels=tof_pixels or (WIDTH, HEIGHT), noise_scale=tof_noise_scale,
-                                     distance=tof_distance))
+            results.append(write_tof(out, seed * 1000 + i, quicklook=quicklook and i == 0, **tof_sensor))
     return results

@@ -22,6 +22,7 @@ from rockcat.synth import heightmap
 from rockcat.synth.rover import _facets, _rotation
 
 WIDTH, HEIGHT = 176, 144
+SENSOR_DISTANCE_M = (3.2, 5.0)  # sensor from the heap's axis (m), drawn per frame
 HFOV, VFOV = 43.6, 34.6
 
 
@@ -38,7 +39,7 @@ class TofFrame:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def _sensor(rng, aim_height, distance=(3.2, 5.0)):
+def _sensor(rng, aim_height, distance=SENSOR_DISTANCE_M):
     dist = rng.uniform(*distance)
     height = rng.uniform(2.0, 2.8)  # machine-mounted, looking down at the pile face
     az = rng.uniform(0, 2 * np.pi)
@@ -54,7 +55,7 @@ def _sensor(rng, aim_height, distance=(3.2, 5.0)):
 
 
 def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-                 noise_scale: float = 1.0, distance: tuple[float, float] = (3.2, 5.0)) -> TofFrame:
+                 noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M) -> TofFrame:
     """Render the capture of ``seed`` (deterministic) on a sensor of ``pixels`` (width, height)
     over the same field of view, with range noise ``noise_scale`` x the SR4030-like model,
     the sensor ``distance`` (m, a uniform range) from the heap's axis."""

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rockcat.synth.tof import HEIGHT, WIDTH, render_frame
+from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, render_frame
 
 SITES = ("north-pit", "bench-3", "stope-12")
 
@@ -37,7 +37,7 @@ def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "bi
 
 
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-              noise_scale: float = 1.0, distance: tuple[float, float] = (3.2, 5.0)) -> dict:
+              noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M) -> dict:
     """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth, on a
     sensor of ``pixels`` (width, height) with ``noise_scale`` x the SR4030-like range noise."""
     t0 = time.perf_counter()
