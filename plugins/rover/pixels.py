@@ -1,12 +1,14 @@
 """Pixel-unit parameters on binned products.
 
-The rover stages' pixel parameters (the paper's 7 px spatial radius, 50 px regions,
-800 px small objects, and ours) are full-resolution pixels. A product binned on board
+The rover stages' pixel parameters (the paper's 7 px spatial radius and 800 px small
+objects, and ours) are full-resolution pixels. A product binned on board
 (MER: ``PIXEL_AVERAGING_HEIGHT`` / ``_WIDTH`` of ``INSTRUMENT_STATE_PARMS``, e.g. 2 for a
 512 x 512 Navcam frame) has pixels k times larger, so the same rock covers k^2 times
 fewer of them: the source sets the state attribute ``pixel_scale`` = 1/k, and each
-stage scales its lengths by it and its areas by its square. Full-resolution frames
-(k = 1) and pictures without that label keep the parameters as given.
+stage scales its lengths by it and its areas by its square. Sample sizes (the 50 px
+minimum region over which a region's mean and spread are taken) are not scaled.
+Full-resolution frames (k = 1) and pictures without that label keep the parameters
+as given.
 """
 
 from __future__ import annotations

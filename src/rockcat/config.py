@@ -71,12 +71,16 @@ class PipelineConfig:
     pipelines: dict[str, tuple[ResolvedStage, ...]]
     source_names: tuple[str, ...]
     missing: tuple[str, ...] = ()  # slots with no installed plugin (pipeline unusable)
+    _stages: dict[str, list] = dataclasses.field(default_factory=dict, init=False, repr=False, compare=False)
 
     def describe(self, pipeline: str, source: str | None = None) -> dict[str, Any]:
         """Return the JSON-safe description of one pipeline (what its hash covers) and,
         with ``source``, of the source plugin that loads the scene (its state is the
-        pipeline's input)."""
-        out: dict[str, Any] = {"pipeline": pipeline, "stages": [r.describe() for r in self.pipelines.get(pipeline, ())]}
+        pipeline's input). The stages' part is made once per pipeline: planning asks
+        for it per scene."""
+        if pipeline not in self._stages:
+            self._stages[pipeline] = [r.describe() for r in self.pipelines.get(pipeline, ())]
+        out: dict[str, Any] = {"pipeline": pipeline, "stages": self._stages[pipeline]}
         if source is not None:
             plugin = sources().get(source)
             out["source"] = {"name": source, "version": plugin.version if plugin else None}
