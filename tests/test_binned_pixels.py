@@ -13,11 +13,11 @@ from rockcat.synth.archive import synth
 
 def test_pixel_parameters_follow_the_binning():
     binned = xr.Dataset(attrs={"pixel_scale": 0.5})
-    c = scaled(ClassifyParams(), binned, lengths=("ring_px",), areas=("small_max_px",))
+    c = scaled(ClassifyParams(), binned)
     assert (c.small_max_px, c.ring_px) == (200, 3)  # the paper's 800 px small objects, at 2 x 2
-    s = scaled(SegmentParams(), binned, lengths=("spatial_radius",))
+    s = scaled(SegmentParams(), binned)
     assert (s.spatial_radius, s.min_region) == (3.5, 50)
-    assert scaled(ClassifyParams(), xr.Dataset(), areas=("small_max_px",)).small_max_px == 800
+    assert scaled(ClassifyParams(), xr.Dataset()).small_max_px == 800
 
 
 def test_the_source_reads_the_binning_from_the_label(tmp_path):

@@ -52,7 +52,7 @@ from rockcat.plugins.rover.regions import adjacency, image_gradient, local_std, 
 class ClassifyParams:
     """Object classification thresholds (Di et al. defaults; sky and image-only rules ours)."""
 
-    small_max_px: int = field(default=800, metadata={"help": "objects under this area are small (full-resolution px)"})
+    small_max_px: int = field(default=800, metadata={"help": "objects under this area are small (full-resolution px)", "pixel_power": 2})
     shadow_max_mean: float = field(default=40.0, metadata={"help": "shadow: 8-bit mean below this"})
     shadow_max_std: float = field(default=15.0, metadata={"help": "shadow: 8-bit std below this"})
     detect_sky: bool = field(default=True, metadata={"help": "find and exclude sky"})
@@ -61,7 +61,7 @@ class ClassifyParams:
     sky_min_elevation_deg: float = field(default=-3.0, metadata={"help": "sky: median ray elevation above (deg)"})
     sky_min_null_fraction: float = field(default=0.9, metadata={"help": "sky: XYZ null fraction above"})
     min_contrast: float = field(default=1.5, metadata={"help": "contrast test: |mean - ring mean| / ring std"})
-    ring_px: int = field(default=6, metadata={"help": "contrast test: width of the surrounding ring (full-resolution px)"})
+    ring_px: int = field(default=6, metadata={"help": "contrast test: width of the surrounding ring (full-resolution px)", "pixel_power": 1})
     image_only_filter: bool = field(default=True, metadata={"help": "no XYZ: group soil and rock pieces by boundaries"})
     soil_edge: float = field(default=3.0, metadata={"help": "image-only: soil boundary step (x the smoother side's texture) under this"})
     texture_ratio: float = field(default=3.0, metadata={"help": "image-only: soil regions' textures within this factor"})
@@ -178,7 +178,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     ``pf_objects`` (int32 labels of large objects and shadows for the plane fit),
     ``contrast_ok`` (bool), ``image_gradient`` (float, grey levels per pixel) and, with
     XYZ, ``image_rocks`` (int32 labels grouped from the image)."""
-    p = scaled(p, state, lengths=("ring_px",), areas=("small_max_px",))
+    p = scaled(p, state)
     seg = state["segments"].values
     img8 = state["image8"].values
     n = int(seg.max()) + 1

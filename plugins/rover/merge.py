@@ -90,7 +90,7 @@ class MergeParams:
     occlusion_jump: float = field(default=0.01, metadata={"help": "split where neighbours' ranges differ by this x range (0: off)"})
     occlusion_min_m: float = field(default=0.03, metadata={"help": "occlusion split: range jump at least (m)"})
     occlusion_max_m: float = field(default=20.0, metadata={"help": "occlusion split: candidates up to this range (m)"})
-    min_piece_px: int = field(default=30, metadata={"help": "occlusion split: smallest piece (full-resolution px)"})
+    min_piece_px: int = field(default=30, metadata={"help": "occlusion split: smallest piece (full-resolution px)", "pixel_power": 2})
     occlusion_noise_k: float = field(default=5.0, metadata={"help": "occlusion split: jump at least this x the candidate's median neighbour step (0: off)"})
     expand: float = field(default=2.0, metadata={"help": "rectangle growth factor for a rock's ground plane"})
     refits: int = field(default=3, metadata={"help": "ground refits under the plane"})
@@ -238,7 +238,7 @@ def edge_contrast(grad: np.ndarray, labels: np.ndarray, k: int, sl: tuple[slice,
 def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     """Add ``rocks`` (int32 labels 1..k) and per-rock ``method``, ``relief_m``,
     ``range_m`` and ``plane`` (A, B, C of the rock's local ground) on dimension ``rock``."""
-    p = scaled(p, state, areas=("min_piece_px",))
+    p = scaled(p, state)
     large = state["large_cand"].values
     small = _image_candidates(state, p)
     shape = large.shape

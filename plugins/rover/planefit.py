@@ -83,7 +83,7 @@ class PlaneFitParams:
     refits: int = field(default=3, metadata={"help": "refits using only points under the plane"})
     min_height_m: float = field(default=0.02, metadata={"help": "rock pixel: height above the plane at least (m)"})
     min_points: int = field(default=30, metadata={"help": "valid XYZ points needed for a fit"})
-    min_component_px: int = field(default=20, metadata={"help": "smallest rock component kept (full-resolution px)"})
+    min_component_px: int = field(default=20, metadata={"help": "smallest rock component kept (full-resolution px)", "pixel_power": 2})
     fit_small: bool = field(default=False, metadata={"help": "also fit under small candidates"})
     noise_sigmas: float = field(default=3.0, metadata={"help": "threshold >= this x robust ground noise (0: off)"})
     low_sigmas: float = field(default=1.5, metadata={"help": "hysteresis: grow components above this x noise"})
@@ -282,7 +282,7 @@ def _scene_ground(xyz, excluded, camera_c, gm: GroundModel, shape, p):
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     """Add ``large_cand`` (int32 labels 1..k of range-based candidates) and ``ground_height_m``
     (float32 height above the local plane in metres where one was fitted, else NaN)."""
-    p = scaled(p, state, areas=("min_component_px",))
+    p = scaled(p, state)
     shape = state["segments"].shape
     if "xyz" not in state:
         return state.assign(

@@ -17,7 +17,7 @@ from rockcat.plugins.rover.meanshift import segment
 class SegmentParams:
     """Mean-shift parameters; defaults are EDISON's, as used by Di et al."""
 
-    spatial_radius: float = field(default=7.0, metadata={"help": "spatial bandwidth hs (full-resolution px)"})
+    spatial_radius: float = field(default=7.0, metadata={"help": "spatial bandwidth hs (full-resolution px)", "pixel_power": 1})
     range_radius: float = field(default=6.5, metadata={"help": "range bandwidth hr (8-bit grey levels)"})
     min_region: int = field(default=50, metadata={"help": "smallest region kept (px)"})
     scaling: Literal["percentile", "linear"] = field(
@@ -48,7 +48,7 @@ def to_8bit(dn: np.ndarray, params: SegmentParams) -> np.ndarray:
 
 def run(state: xr.Dataset, params: SegmentParams) -> xr.Dataset:
     """Add ``image8`` (uint8) and ``segments`` (int32 labels 0..n-1) to the state."""
-    params = scaled(params, state, lengths=("spatial_radius",))  # min_region: a sample size, kept
+    params = scaled(params, state)
     img8 = to_8bit(state["image_dn"].values, params)
     labels = segment(img8, params.spatial_radius, params.range_radius, params.min_region,
                      params.speedup, params.bright_quirk, params.fusion_passes)
