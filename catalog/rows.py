@@ -11,13 +11,13 @@ import pyarrow as pa
 import xarray as xr
 
 from rockcat.catalog.schema import ROCKS_FILE_SCHEMA
-from rockcat.config import PipelineConfig
 from rockcat.scene import Scene, safe_text
 
 _SCENE_LEVEL = ("product_id", "instrument", "sol", "site", "drive")
 
 
-def _parse_time(text: str | None) -> datetime | None:
+def parse_time(text: str | None) -> datetime | None:
+    """Return a PDS time string (START_TIME, ISO 8601) as a UTC datetime, or None."""
     if not text:
         return None
     try:
@@ -85,7 +85,7 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
             v = meta.get(name)
             cols[name] = [safe_text(v) if isinstance(v, str) else v] * n
         elif name == "acquired_at":
-            cols[name] = [_parse_time(meta.get("acquired_at"))] * n
+            cols[name] = [parse_time(meta.get("acquired_at"))] * n
         elif name == "image_only":
             cols[name] = [image_only] * n
         elif name == "frame":
@@ -112,28 +112,3 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
             vals = [None if v is None else int(v) for v in vals]
         arrays.append(pa.array(vals, type=fld.type))
     return pa.Table.from_arrays(arrays, schema=ROCKS_FILE_SCHEMA)
-
-
-def imaged_area(state: xr.Dataset, config: PipelineConfig, cell_m: float = 0.1) -> float | None:
-    """Return the ground area (m^2) covered by valid XYZ within the accepted range.
-
-    Points are binned on a horizontal grid of ``cell_m`` cells; the area is the number
-    of occupied cells times the cell area. ``None`` for image-only scenes.
-    """
-    if "xyz" in state and state["xyz"].dims[0] == "y":
-        max_range = 30.0
-        for rs in config.pipelines.get("rover", ()):
-            if hasattr(rs.params, "max_range_m"):
-                max_range = rs.params.max_range_m
-        pts = state["xyz"].values.reshape(-1, 3)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        if "camera" in state.attrs:
-            c = np.asarray(json.loads(state.attrs["camera"])["c"])
-            pts = pts[np.linalg.norm(pts - c, axis=1) <= max_range]
-        if pts.size == 0:
-            return 0.0
-        cells = np.unique(np.floor(pts[:, :2] / cell_m).astype(np.int64), axis=0)
-        return float(len(cells) * cell_m * cell_m)
-    if "imaged_area_m2" in state.attrs:
-        return float(state.attrs["imaged_area_m2"])
-    return None

@@ -6,6 +6,10 @@ Version history (evolve only by adding nullable columns, and bump the version):
 * 2 — ``site_x_m``, ``site_y_m``, ``site_z_m`` and ``site_frame``: the centroid in the
   site's fixed frame, so that rocks seen from several rover positions (or several TOF
   sensor poses) share one map.
+* 3 — ``scenes`` gains ``instrument``, ``site``, ``drive``, ``acquired_at`` (so that a
+  scene-level condition selects scenes as it selects rocks), ``site_frame``,
+  ``coverage_cell_m`` and ``coverage_cells`` (the ground the scene covers in the site
+  frame, for counting overlapping frames once).
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -19,7 +23,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -91,6 +95,10 @@ SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("product_id", pa.string(), "PDS PRODUCT_ID or frame name"),
     ("mission", pa.string(), "mission or capture site"),
     ("sol", pa.int32(), "PLANET_DAY_NUMBER"),
+    ("instrument", pa.string(), "INSTRUMENT_ID or the TOF camera model"),
+    ("site", pa.int32(), "ROVER_MOTION_COUNTER site index"),
+    ("drive", pa.int32(), "ROVER_MOTION_COUNTER drive index"),
+    ("acquired_at", _ts, "START_TIME of the product / capture time (UTC)"),
     ("input_hash", pa.string(), "BLAKE2b of the input files' bytes"),
     ("pipeline_hash", pa.string(), "hash of the pipeline that processed it"),
     ("pipeline", pa.string(), "resolved pipeline configuration (JSON)"),
@@ -101,6 +109,9 @@ SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("image_only", pa.bool_(), "true when the scene ran without XYZ"),
     ("n_rocks", pa.int32(), "rocks catalogued for the scene"),
     ("imaged_area_m2", pa.float64(), "ground area covered within the accepted range (m^2)"),
+    ("site_frame", pa.string(), "fixed frame of coverage_cells and of the rocks' site_x/y/z (SITE_FRAME, WORLD_FRAME)"),
+    ("coverage_cell_m", pa.float64(), "cell size of coverage_cells (m)"),
+    ("coverage_cells", pa.list_(pa.int64()), "cells of the site frame's x-y plane holding the imaged ground: (floor(x/cell) + 2^31) * 2^32 + floor(y/cell) + 2^31"),
     ("timings", pa.map_(pa.string(), pa.float64()), "seconds per stage (load, segment, ...)"),
     ("seconds", pa.float64(), "total processing seconds"),
     ("run_id", pa.string(), "the run whose rows are live for this scene"),

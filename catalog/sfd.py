@@ -1,8 +1,9 @@
 """Size-frequency analysis: cumulative number and fractional area against diameter,
 and the Golombek & Rapp (1997) model fit.
 
-For rocks of diameter D_i (``diameter_m``) over a total imaged area A (sum of the
-scenes' ``imaged_area_m2``):
+For rocks of diameter D_i (``diameter_m``) over a total imaged area A (the scenes'
+``imaged_area_m2``, overlapping ground of one site counted once — and each rock once —
+as ``rockcat.catalog.unique`` describes):
 
 * cumulative number per m^2:      N(D) = #{D_i >= D} / A
 * cumulative fractional area:     F(D) = sum_{D_i >= D} (pi D_i^2 / 4) / A
@@ -108,27 +109,68 @@ def compute(diameters: np.ndarray, area_m2: float, d_min: float = 0.1, d_max: fl
     return SFD(d, float(area_m2), n, frac, k, d_min, d_max)
 
 
+@dataclass
+class CatalogSFD(SFD):
+    """An SFD drawn from a catalogue, with what went into it."""
+
+    duplicates: int = 0  # rocks left out as another scene's observation of the same rock
+    summed_area_m2: float = 0.0  # the plain sum of the scenes' imaged areas
+    area_filtered: bool = False  # the condition selected the scenes of the area too
+
+
 def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0.1,
-                 d_max: float | None = None) -> SFD:
+                 d_max: float | None = None, dedupe: bool = True,
+                 match: "MatchParams | None" = None) -> CatalogSFD:
     """Compute the SFD of the catalogue's rocks (optionally filtered by a SQL condition
-    on ``rocks``) over the imaged area of the ok scenes that have one."""
+    on ``rocks``) over the imaged area of the ok scenes that have one.
+
+    A condition on scene-level columns only (``sol``, ``site``, ``mission``, ...: columns
+    of ``scenes`` too) selects the scenes of the area as well; a condition naming rock
+    columns (``range_m``, ``method``, ...) leaves the area that of every scene
+    (``area_filtered`` False). With ``dedupe`` (the default) a rock seen in several
+    scenes of one site counts once and overlapping ground once
+    (``rockcat.catalog.unique``)."""
+    import duckdb
+
     from rockcat.catalog.query import check_read_only, connect
+    from rockcat.catalog.unique import MatchParams, duplicate_of, union_area
+    from rockcat.errors import RockcatError
 
     cond = f"WHERE diameter_m IS NOT NULL AND ({where})" if where else "WHERE diameter_m IS NOT NULL"
-    sql = f"SELECT diameter_m FROM rocks {cond}"
+    sql = ("SELECT rock_id, scene_id, mission, site, site_frame, site_x_m, site_y_m, diameter_m, range_m "
+           f"FROM rocks {cond}")
     check_read_only(sql)
+    scene_sql = ("SELECT scene_id, mission, site, site_frame, imaged_area_m2, coverage_cell_m, coverage_cells "
+                 "FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL")
     con = connect(catalog)
     try:
-        d = con.execute(sql).fetchnumpy()["diameter_m"]
-        area = con.execute("SELECT coalesce(sum(imaged_area_m2), 0) FROM scenes WHERE status = 'ok' "
-                           "AND imaged_area_m2 IS NOT NULL").fetchone()[0]
+        try:
+            rocks = con.execute(sql).fetchdf()
+        except duckdb.Error as e:
+            raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
+        filtered = False
+        if where:
+            try:
+                scenes = con.execute(f"{scene_sql} AND ({where})").fetchdf()
+                filtered = True
+            except duckdb.BinderException:  # the condition names rock columns
+                scenes = con.execute(scene_sql).fetchdf()
+        else:
+            scenes = con.execute(scene_sql).fetchdf()
     finally:
         con.close()
-    if not area:
-        from rockcat.errors import RockcatError
-
+    summed = float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
+    if not summed:
         raise RockcatError(f"{catalog}: no scene with an imaged area (image-only and TOF scenes have none)")
-    return compute(np.asarray(d, float), float(area), d_min, d_max)
+    dups = 0
+    area = summed
+    if dedupe:
+        dup = duplicate_of(rocks, match or MatchParams())
+        dups = int(dup.notna().sum())
+        rocks = rocks[dup.isna()]
+        area = union_area(scenes)
+    base = compute(rocks["diameter_m"].to_numpy(float), area, d_min, d_max)
+    return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered)
 
 
 def plot(sfd: SFD, out: Path) -> Path:

@@ -221,7 +221,7 @@ def cmd_eval(args) -> int:
 def cmd_sfd(args) -> int:
     from rockcat.catalog.sfd import from_catalog, plot
 
-    sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max)
+    sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max, dedupe=not args.no_dedupe)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     sfd.table().to_csv(out.with_suffix(".csv"), index=False)
@@ -229,6 +229,12 @@ def cmd_sfd(args) -> int:
     k = f"{sfd.k:.4f}" if sfd.k else "n/a (fewer than 5 rocks in range)"
     print(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m^2; Golombek-Rapp k = {k} "
           f"(fit over {sfd.d_min:g}-{sfd.d_max:g} m) -> {out.with_suffix('.csv')}, {out.with_suffix('.png')}")
+    if not args.no_dedupe:
+        print(f"overlaps counted once: {sfd.duplicates} repeat observations of a rock left out; "
+              f"area {sfd.area_m2:.1f} of {sfd.summed_area_m2:.1f} m^2 summed over the scenes")
+    if args.where and not sfd.area_filtered:
+        print("note: the condition names rock columns, so the area is that of every ok scene "
+              "(a condition on scene columns such as sol or site selects the area's scenes too)")
     return 0
 
 
@@ -315,6 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--d-min", type=float, default=0.1, help="smallest diameter of the fit (m)")
     s.add_argument("--d-max", type=float, help="largest diameter of the fit (m)")
     s.add_argument("--out", default="sfd", help="output prefix (writes PREFIX.csv and PREFIX.png)")
+    s.add_argument("--no-dedupe", action="store_true",
+                   help="count every observation and sum the scenes' areas, overlaps included")
     s.set_defaults(func=cmd_sfd)
 
     s = sub.add_parser("compact", help="merge small catalogue files (no row lost or duplicated)")

@@ -37,6 +37,8 @@ class SceneOutcome:
     timings: dict[str, float] = field(default_factory=dict)
     image_only: bool | None = None
     imaged_area_m2: float | None = None
+    site_frame: str | None = None
+    coverage_cells: Any = None  # sorted int64 cell keys (rockcat.catalog.coverage) or None
     processed_at: datetime = field(default_factory=lambda: datetime.now(timezone.utc))
     traceback: str | None = None
     artifacts: dict[str, bytes] = field(default_factory=dict)  # e.g. the labelled cloud (PLY)
@@ -75,7 +77,8 @@ def run_pipeline(scene: Scene, config: PipelineConfig) -> tuple[xr.Dataset, dict
 
 def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: int = 2) -> SceneOutcome:
     """Process one scene; never raises for a bad scene (the outcome records the error)."""
-    from rockcat.catalog.rows import imaged_area, rocks_table
+    from rockcat.catalog.coverage import imaged_area, site_cells
+    from rockcat.catalog.rows import rocks_table
 
     t_start = time.perf_counter()
     for attempt in range(retries + 1):
@@ -93,7 +96,8 @@ def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: in
                 artifacts["cloud.ply"] = labelled_ply(state)
             image_only = "xyz" not in state if scene.kind != "tof" else None
             return SceneOutcome(scene, "ok", table, timings=timings, image_only=image_only,
-                                imaged_area_m2=imaged_area(state, config), artifacts=artifacts)
+                                imaged_area_m2=imaged_area(state, config), site_frame=state.attrs.get("site_frame"),
+                                coverage_cells=site_cells(state, config), artifacts=artifacts)
         except TRANSIENT:
             if attempt < retries:
                 time.sleep(0.5 * (attempt + 1))
@@ -122,6 +126,9 @@ def _failed(scene: Scene, t_start: float) -> SceneOutcome:
 
 def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | None) -> dict[str, Any]:
     """Return the ``scenes`` record of an outcome (``SCENES_SCHEMA``)."""
+    from rockcat.catalog.coverage import COVERAGE_CELL_M
+    from rockcat.catalog.rows import parse_time
+
     s = outcome.scene
     pipeline = KIND_PIPELINE[s.kind]
     return {
@@ -133,6 +140,10 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "product_id": safe_text(str(s.meta["product_id"])) if s.meta.get("product_id") is not None else None,
         "mission": safe_text(str(s.meta["mission"])) if s.meta.get("mission") is not None else None,
         "sol": s.meta.get("sol"),
+        "instrument": safe_text(str(s.meta["instrument"])) if s.meta.get("instrument") is not None else None,
+        "site": s.meta.get("site"),
+        "drive": s.meta.get("drive"),
+        "acquired_at": parse_time(s.meta.get("acquired_at")),
         "input_hash": s.input_hash,
         "pipeline_hash": config.pipeline_hash(pipeline, s.source),
         "pipeline": json.dumps(config.describe(pipeline, s.source), sort_keys=True, default=str),
@@ -143,6 +154,9 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "image_only": outcome.image_only,
         "n_rocks": outcome.n_rocks,
         "imaged_area_m2": outcome.imaged_area_m2,
+        "site_frame": outcome.site_frame,
+        "coverage_cell_m": COVERAGE_CELL_M if outcome.coverage_cells is not None else None,
+        "coverage_cells": None if outcome.coverage_cells is None else outcome.coverage_cells.tolist(),
         "timings": list(outcome.timings.items()),
         "seconds": outcome.timings.get("total"),
         "run_id": live_run_id,

@@ -1,0 +1,72 @@
+"""The ground a scene covers: its imaged area and its cells in the site frame.
+
+The imaged area (``scenes.imaged_area_m2``) is the ground covered by valid XYZ within
+the merge stage's accepted range, counted on a 0.1 m horizontal grid of the XYZ
+frame. Where the source relates that frame to the site's fixed frame (``to_site``),
+the same points are also binned on a ``COVERAGE_CELL_M`` grid of the site frame's
+horizontal plane (``scenes.coverage_cells``): scenes of one site that overlap share
+cells, which is what the size-frequency analysis needs to count overlapping ground
+once (``rockcat.catalog.unique``).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import xarray as xr
+
+from rockcat.config import PipelineConfig
+
+#: Cell of the site-frame coverage grid (m): fine enough for the overlap of frames
+#: that cover hundreds of square metres each, coarse enough to store a few thousand
+#: cells per scene.
+COVERAGE_CELL_M = 0.25
+AREA_CELL_M = 0.1
+_OFFSET = np.int64(1 << 31)
+
+
+def cell_keys(xy: np.ndarray, cell_m: float) -> np.ndarray:
+    """Return the sorted unique int64 keys of the ``cell_m`` cells holding the points
+    ``xy`` (n, 2; m): key = (ix + 2^31) * 2^32 + (iy + 2^31), ix = floor(x / cell_m)."""
+    ij = np.floor(xy / cell_m).astype(np.int64) + _OFFSET
+    return np.unique((ij[:, 0] << np.int64(32)) | ij[:, 1])
+
+
+def _ground_points(state: xr.Dataset, config: PipelineConfig) -> np.ndarray | None:
+    """Return the valid XYZ points (n, 3; m, the state's frame) within the accepted
+    range of the camera centre, or ``None`` for a scene without an XYZ image."""
+    if "xyz" not in state or state["xyz"].dims[0] != "y":
+        return None
+    max_range = 30.0
+    for rs in config.pipelines.get("rover", ()):
+        if hasattr(rs.params, "max_range_m"):
+            max_range = rs.params.max_range_m
+    pts = state["xyz"].values.reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)].astype(np.float64)
+    if "camera" in state.attrs:
+        c = np.asarray(json.loads(state.attrs["camera"])["c"])
+        pts = pts[np.linalg.norm(pts - c, axis=1) <= max_range]
+    return pts
+
+
+def imaged_area(state: xr.Dataset, config: PipelineConfig) -> float | None:
+    """Return the ground area (m^2) covered by valid XYZ within the accepted range: the
+    occupied ``AREA_CELL_M`` cells of the XYZ frame's horizontal plane. A source may
+    give it instead (attribute ``imaged_area_m2``); ``None`` for image-only scenes."""
+    pts = _ground_points(state, config)
+    if pts is None:
+        return float(state.attrs["imaged_area_m2"]) if "imaged_area_m2" in state.attrs else None
+    return float(len(cell_keys(pts[:, :2], AREA_CELL_M)) * AREA_CELL_M ** 2)
+
+
+def site_cells(state: xr.Dataset, config: PipelineConfig) -> np.ndarray | None:
+    """Return the keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the site
+    frame's horizontal (x, y) plane that the scene's ground points fall in, or ``None``
+    when the scene has no XYZ image or no relation to a site frame."""
+    pts = _ground_points(state, config)
+    if pts is None or "to_site" not in state.attrs:
+        return None
+    m = np.asarray(json.loads(state.attrs["to_site"]), float)
+    site = pts @ m[:3, :3].T + m[:3, 3]
+    return cell_keys(site[:, :2], COVERAGE_CELL_M)
