@@ -4,9 +4,15 @@ A capture directory (``<site>/<timestamp>/``) holds frames (``*.pcd`` — ascii,
 or binary_compressed — or ``*.ply``) with ``x y z`` and ``intensity``, organized
 (WIDTH x HEIGHT, NaN for pixels without a return) or not, and optionally a
 ``capture.json`` with the sensor ``model``, ``units`` (``m`` or ``mm``), ``site``,
-``captured_at``, ``sensor_to_world`` (4 x 4) and ``world_up``. Each frame is a scene;
+``captured_at``, ``sensor_to_world`` (4 x 4), ``world_up`` and ``intensity_field``. Each
+frame is a scene;
 the ``tof-capture`` source (``plugins/sources/tof_capture.py``) makes a capture
 directory one scene instead.
+
+The intensity is the field ``intensity`` or, failing that, the first of
+``INTENSITY_FIELDS`` the frame has (any letter case: CloudCompare writes
+``scalar_Intensity``, many TOF SDKs ``amplitude``); ``capture.json``'s
+``intensity_field`` names another.
 
 PCD headers are parsed and checked here (fields, sizes, counts, data kind, file size)
 before Open3D's tensor reader sees the file, so a broken or hostile file gets a clear
@@ -37,11 +43,29 @@ MAX_POINTS = 20_000_000
 #: Without ``units`` in capture.json, a frame whose points lie a median of more than this
 #: many units from the sensor is in millimetres (TOF cameras measure up to tens of metres).
 MM_IF_MEDIAN_OVER = 100.0
+#: Names a frame's intensity goes by, in order of preference (compared without case).
+INTENSITY_FIELDS = ("intensity", "scalar_intensity", "amplitude", "scalar_amplitude", "reflectivity",
+                    "reflectance", "signal")
 _HEADER_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 
 
-def read_pcd_header(path: Path) -> dict:
-    """Parse and check a PCD header; return its fields (and ``data_offset`` in bytes)."""
+def intensity_field(path: Path, fields: Iterable[str], wanted: str | None = None) -> str:
+    """Return the name of the frame's intensity among its ``fields``: ``wanted`` (from
+    capture.json) or the first of ``INTENSITY_FIELDS`` present, compared without case.
+    Raises :class:`InputError` naming the fields when there is none."""
+    fields = list(fields)
+    by_lower = {f.lower(): f for f in fields}
+    for name in ([wanted] if wanted else INTENSITY_FIELDS):
+        if name.lower() in by_lower:
+            return by_lower[name.lower()]
+    what = f"no field {wanted!r} (capture.json intensity_field)" if wanted else \
+        f"no intensity field ({' / '.join(INTENSITY_FIELDS)})"
+    raise InputError(path, f"frame has {what}; fields: {' '.join(fields)}; the method filters on intensity")
+
+
+def read_pcd_header(path: Path, wanted_intensity: str | None = None) -> dict:
+    """Parse and check a PCD header; return its fields, ``data_offset`` (bytes) and
+    ``intensity`` (the intensity field's name, see ``intensity_field``)."""
     with open(path, "rb") as f:
         head = f.read(4096)
     out: dict = {}
@@ -68,8 +92,7 @@ def read_pcd_header(path: Path) -> dict:
     fields = out["FIELDS"]
     if not all(f in fields for f in ("x", "y", "z")):
         raise InputError(path, f"PCD has no x y z fields (fields: {' '.join(fields)})")
-    if "intensity" not in fields:
-        raise InputError(path, f"PCD has no intensity field (fields: {' '.join(fields)}); the method filters on intensity")
+    out["intensity"] = intensity_field(path, fields, wanted_intensity)
     try:
         width, height, points = int(out["WIDTH"][0]), int(out["HEIGHT"][0]), int(out["POINTS"][0])
         sizes = [int(s) for s in out["SIZE"]]
@@ -112,12 +135,12 @@ def read_pcd_header(path: Path) -> dict:
     return out
 
 
-def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """Return xyz (n, 3), intensity (n,), width, height of a frame."""
+def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Return xyz (n, 3; the file's units), intensity (n,), width, height of a frame."""
     import open3d as o3d
 
     if path.suffix.lower() == ".pcd":
-        hdr = read_pcd_header(path)
+        hdr = read_pcd_header(path, wanted_intensity)
         width, height, n = hdr["width"], hdr["height"], hdr["points"]
     else:
         width = height = n = None
@@ -127,10 +150,9 @@ def _read_points(path: Path) -> tuple[np.ndarray, np.ndarray, int, int]:
         raise InputError(path, f"unreadable point cloud ({e})") from None
     if "positions" not in pc.point or pc.point.positions.shape[0] == 0:
         raise InputError(path, "point cloud has no points")
-    if "intensity" not in pc.point:
-        raise InputError(path, "point cloud has no intensity attribute")
+    name = intensity_field(path, [k for k in pc.point if k != "positions"], wanted_intensity)
     xyz = pc.point.positions.numpy().astype(np.float32).reshape(-1, 3)
-    inten = pc.point.intensity.numpy().astype(np.float32).reshape(-1)
+    inten = pc.point[name].numpy().astype(np.float32).reshape(-1)
     if n is not None and xyz.shape[0] != n:
         raise InputError(path, f"PCD data holds {xyz.shape[0]} points, header says {n}")
     if width is None:
@@ -171,6 +193,8 @@ def _capture_info(folder: Path) -> dict:
         raise InputError(f, "capture.json is not a JSON object")
     if info.get("units") not in (None, "m", "mm"):
         raise InputError(f, f"capture.json units {info['units']!r}: rockcat reads \"m\" or \"mm\"")
+    if not isinstance(info.get("intensity_field", ""), str):
+        raise InputError(f, f"capture.json intensity_field {info['intensity_field']!r} is not a field name")
     return info
 
 
@@ -194,10 +218,10 @@ def _scene(root: Path, f: Path, frames: list[Path] | None = None, source: str = 
     """Build the scene of one frame (or, with ``frames``, of a whole capture directory:
     scene id and product id are then the directory's) from the headers and
     ``capture.json``; ``source`` names the plugin that loads it."""
+    info = _capture_info(f.parent)
     for g in frames or [f]:
         if g.suffix.lower() == ".pcd":
-            read_pcd_header(g)
-    info = _capture_info(f.parent)
+            read_pcd_header(g, info.get("intensity_field"))
     rel = f.parent.relative_to(root) if frames else f.relative_to(root)
     site = str(info.get("site") or (f.parent.parent.name if f.parent.parent != root.parent else "tof"))
     inputs = list(frames or [f]) + ([f.parent / "capture.json"] if (f.parent / "capture.json").is_file() else [])
@@ -210,7 +234,7 @@ def _scene(root: Path, f: Path, frames: list[Path] | None = None, source: str = 
         meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
               "acquired_at": _when(info, f.parent), "units": info.get("units"),
               "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up"),
-              "frames": len(frames) if frames else 1},
+              "intensity_field": info.get("intensity_field"), "frames": len(frames) if frames else 1},
     )
 
 
@@ -219,7 +243,7 @@ def load(scene: Scene) -> xr.Dataset:
     """Load a frame: valid points only, each with its index in the organized frame.
     Raises only :class:`InputError` (or OSError) for bad data."""
     path = scene.path(0)
-    xyz, inten, width, height = _read_points(path)
+    xyz, inten, width, height = _read_points(path, scene.meta.get("intensity_field"))
     return _state(scene, path, xyz, inten, width, height)
 
 

@@ -73,7 +73,7 @@ def merge_frames(frames: list[tuple[np.ndarray, np.ndarray, int, int]]) -> tuple
 def load(scene: Scene) -> xr.Dataset:
     """Load and merge every frame of the capture. Raises only InputError (or OSError)."""
     n = int(scene.meta.get("frames", 1))
-    frames = [_read_points(scene.path(i)) for i in range(n)]
+    frames = [_read_points(scene.path(i), scene.meta.get("intensity_field")) for i in range(n)]
     xyz, inten, w, h = merge_frames(frames)
     state = _state(scene, scene.path(0), xyz, inten, w, h)
     return state.assign_attrs(frames_merged=n)
