@@ -17,8 +17,10 @@ scenes' ``coverage_cells`` share one fixed frame, and:
   the share of their coverage cells that are distinct (the union of the cells over
   their total), so frames that do not overlap keep their sum exactly.
 
-Rocks without site coordinates and scenes without coverage (image-only scenes, or parts
-written before catalogue schema 3) are counted as they are.
+Rocks without site coordinates or a site index and scenes without coverage (image-only
+scenes, parts written before catalogue schema 3) are counted as they are. TOF rocks
+have no site index: a pile's world frame outlives the pile, which the machine digs
+between captures, so nearby boulders of two captures need not be one boulder.
 """
 
 from __future__ import annotations
@@ -49,8 +51,8 @@ def duplicate_of(rocks: pd.DataFrame, p: MatchParams = MatchParams()) -> pd.Seri
     ``site_x_m``, ``site_y_m`` (m), ``diameter_m`` (m) and ``range_m`` (m).
     """
     out = pd.Series([None] * len(rocks), index=rocks.index, dtype=object)
-    usable = rocks["site_frame"].notna() & rocks["site_x_m"].notna() & rocks["site_y_m"].notna() \
-        & (rocks["diameter_m"] > 0)
+    usable = rocks["site"].notna() & rocks["site_frame"].notna() & rocks["site_x_m"].notna() \
+        & rocks["site_y_m"].notna() & (rocks["diameter_m"] > 0)
     for _, g in rocks[usable].groupby(SITE_KEY, dropna=False, sort=False):
         if g["scene_id"].nunique() < 2:
             continue

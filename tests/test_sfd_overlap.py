@@ -29,9 +29,12 @@ def test_the_same_rock_from_another_scene_is_a_duplicate_of_the_nearest_view():
         _rock("d:0", "d", 0.05, 0.0, 1.30, 6.0),    # at the same place but three times the size
         _rock("a:1", "a", 1.05, 0.02, 0.30, 9.5),   # b:1 again
         _rock("e:0", "e", np.nan, np.nan, 0.4, 3.0, frame=None),  # no site coordinates
+        # TOF captures of one pile on two days: no site index, the pile was dug in between
+        _rock("f:0", "f", 0.0, 0.0, 0.50, 2.0, site=None, frame="WORLD_FRAME", mission="bench-1"),
+        _rock("g:0", "g", 0.0, 0.0, 0.50, 2.1, site=None, frame="WORLD_FRAME", mission="bench-1"),
     ])
     dup = duplicate_of(rocks)
-    assert dup.tolist() == ["b:0", None, None, None, None, None, "b:1", None]
+    assert dup.tolist() == ["b:0", None, None, None, None, None, "b:1", None, None, None]
     # within one scene close rocks stay distinct
     same = pd.DataFrame([_rock("a:0", "a", 0, 0, 0.4, 5), _rock("a:1", "a", 0.1, 0, 0.4, 5)])
     assert duplicate_of(same).isna().all()
