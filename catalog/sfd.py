@@ -122,7 +122,8 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
                  d_max: float | None = None, dedupe: bool = True,
                  match: "MatchParams | None" = None) -> CatalogSFD:
     """Compute the SFD of the catalogue's rocks (optionally filtered by a SQL condition
-    on ``rocks``) over the imaged area of the ok scenes that have one.
+    on ``rocks``) over the imaged area of the ok scenes that have one; only those
+    scenes' rocks count (a TOF boulder, an image-only rock have no area to be over).
 
     A condition on scene-level columns only (``sol``, ``site``, ``mission``, ...: columns
     of ``scenes`` too) selects the scenes of the area as well; a condition naming rock
@@ -162,6 +163,7 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     summed = float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
     if not summed:
         raise RockcatError(f"{catalog}: no scene with an imaged area (image-only and TOF scenes have none)")
+    rocks = rocks[rocks["scene_id"].isin(scenes["scene_id"])]  # rocks of the area's scenes only
     dups = 0
     area = summed
     if dedupe:

@@ -62,6 +62,14 @@ def test_sfd_from_catalogue(cat):
     assert only_big.diameters_m.tolist() == [1.2, 0.9]
 
 
+def test_sfd_counts_only_the_rocks_of_scenes_with_an_area(cat):
+    with Catalog(cat).writer("r2") as w:  # a TOF frame: boulders with sizes, no imaged area
+        w.commit(scene_row("T", "r2", source_kind="tof"), rocks_table("T", "r2", [{"diameter_m": 0.7}]),
+                 {"source_kind": "tof", "mission": "bench-1"})
+    sfd = from_catalog(cat, d_min=0.1)
+    assert sfd.diameters_m.size == 5 and sfd.area_m2 == 40.0
+
+
 def test_compact_keeps_every_live_row_once(cat, tmp_path):
     # reprocess A (new run) so the old rows of A are superseded, then compact
     c = Catalog(cat)
