@@ -1,11 +1,13 @@
-"""Catalogue at scale: 1,000,000 rocks over 10,000 scenes; `rockcat sfd` and a group-by
-query timed on this machine, with peak memory.
+"""Catalogue at scale: 1,000,000 rocks over 10,000 scenes (20 overlapping frames per
+site, every rock and frame in its site's frame); `rockcat sfd` — with its overlap
+counting — and a group-by query timed on this machine, with peak memory.
 
     .venv/bin/python benchmarks/catalog_1m.py [--rocks 1000000 --scenes 10000] [--keep DIR]
 
 Builds the catalogue with the real writer (one part per scene, then `rockcat compact`),
 then times, each in a fresh process (peak RSS from getrusage):
-  * the size-frequency analysis (`rockcat sfd`, CSV + PNG + Golombek-Rapp fit),
+  * the size-frequency analysis (`rockcat sfd`, CSV + PNG + Golombek-Rapp fit, each
+    rock and each piece of ground counted once), and the same with `--no-dedupe`,
   * `SELECT sol, count(*), median(diameter_m) FROM rocks GROUP BY sol`,
 both on the compacted catalogue and (for comparison) on the 10,000-file one.
 """
@@ -27,21 +29,34 @@ import pyarrow as pa
 
 REPO = Path(__file__).resolve().parents[1]
 RC = [sys.executable, "-m", "rockcat.cli"]
+FRAMES_PER_SITE = 20
 
 
 def build(path: Path, rocks: int, scenes: int) -> float:
     from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
     from rockcat.catalog.store import Catalog
 
+    from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_keys, cell_runs
+
     rng = np.random.default_rng(0)
     per = rocks // scenes
+    gx, gy = np.meshgrid(np.arange(0, 20, COVERAGE_CELL_M), np.arange(0, 10, COVERAGE_CELL_M))
+    footprint = np.column_stack([gx.ravel(), gy.ravel()]) + COVERAGE_CELL_M / 2  # 200 m^2
     t0 = time.perf_counter()
     cat = Catalog(path)
     now = datetime.now(timezone.utc)
     with cat.writer("bench") as w:
         for s in range(scenes):
             sid = f"MER2:BENCH{s:06d}"
-            d = 0.05 + rng.exponential(0.12, per)
+            site = s // FRAMES_PER_SITE
+            if s % FRAMES_PER_SITE == 0:  # the site's rocks: 0.8 per m^2 over 30 x 20 m
+                pop_xy = rng.uniform(0, 1, (480, 2)) * [30, 20]
+                pop_d = 0.05 + rng.exponential(0.12, 480)
+            origin = rng.uniform(0, 10, 2)  # frames of a site overlap by about half
+            inside = np.flatnonzero(((pop_xy >= origin) & (pop_xy < origin + [20, 10])).all(axis=1))
+            seen = rng.choice(inside, per, replace=len(inside) < per)  # each frame sees rocks of its ground
+            xy = pop_xy[seen] + rng.normal(0, 0.03, (per, 2))
+            d = pop_d[seen] * rng.uniform(0.95, 1.05, per)
             cols = {f.name: pa.nulls(per, f.type) for f in ROCKS_FILE_SCHEMA}
             cols.update({
                 "rock_id": pa.array([f"{sid}:{i:04d}" for i in range(per)]),
@@ -50,11 +65,16 @@ def build(path: Path, rocks: int, scenes: int) -> float:
                 "diameter_m": pa.array(d), "width_m": pa.array(d), "height_m": pa.array(d * 0.5),
                 "range_m": pa.array(rng.uniform(2, 30, per)), "angularity": pa.array(rng.random(per) * 0.1),
                 "circularity": pa.array(rng.random(per)), "method": pa.array(["small"] * per),
+                "site": pa.array(np.full(per, site, np.int32)), "site_frame": pa.array(["SITE_FRAME"] * per),
+                "site_x_m": pa.array(xy[:, 0]), "site_y_m": pa.array(xy[:, 1]),
             })
             table = pa.table(cols, schema=ROCKS_FILE_SCHEMA)
             row = {f.name: None for f in SCENES_SCHEMA}
             row.update(scene_id=sid, source_kind="rover", status="ok", run_id="bench", n_rocks=per, sol=1800 + s % 300,
-                       imaged_area_m2=float(rng.uniform(100, 300)), processed_at=now, input_hash="h", pipeline_hash="p")
+                       imaged_area_m2=200.0, processed_at=now, input_hash="h", pipeline_hash="p",
+                       site=site, site_frame="SITE_FRAME", coverage_cell_m=COVERAGE_CELL_M)
+            starts, lengths = cell_runs(cell_keys(footprint + origin, COVERAGE_CELL_M))
+            row.update(coverage_starts=starts.tolist(), coverage_lengths=lengths.tolist())
             w.commit(row, table, {"source_kind": "rover", "mission": "MER2"})
     return time.perf_counter() - t0
 
@@ -87,6 +107,7 @@ def main() -> int:
             subprocess.run(RC + ["compact", "--catalog", str(cat)], check=True, capture_output=True)
             print(f"  compact: {time.perf_counter() - t0:.1f} s")
         for name, cmd in (("sfd", RC + ["sfd", "--catalog", str(cat), "--out", str(base / "sfd")]),
+                          ("sfd plain", RC + ["sfd", "--catalog", str(cat), "--out", str(base / "sfd"), "--no-dedupe"]),
                           ("group-by", RC + ["query", "--catalog", str(cat), group, "--max-rows", "5"])):
             dt, mem, err = timed(cmd)
             print(f"{label:18s} {name:9s} {dt:6.2f} s (process total, incl. start-up)  peak RSS {mem:6.0f} MiB", flush=True)
@@ -95,12 +116,15 @@ def main() -> int:
     from rockcat.catalog.sfd import from_catalog
 
     t0 = time.perf_counter()
-    from_catalog(cat)
+    sfd = from_catalog(cat)
     t1 = time.perf_counter()
-    query(cat, group)
+    plain = from_catalog(cat, dedupe=False)
     t2 = time.perf_counter()
-    print(f"in-process (compacted): sfd compute {t1 - t0:.2f} s, group-by {t2 - t1:.2f} s, "
-          f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    query(cat, group)
+    t3 = time.perf_counter()
+    print(f"in-process (compacted): sfd compute {t1 - t0:.2f} s ({sfd.duplicates} repeat observations, "
+          f"area {sfd.area_m2:.0f} of {sfd.summed_area_m2:.0f} m^2), without dedupe {t2 - t1:.2f} s, "
+          f"group-by {t3 - t2:.2f} s, peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
     if not a.keep:
         shutil.rmtree(base)
     return 0

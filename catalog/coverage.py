@@ -4,9 +4,12 @@ The imaged area (``scenes.imaged_area_m2``) is the ground covered by valid XYZ w
 the merge stage's accepted range, counted on a 0.1 m horizontal grid of the XYZ
 frame. Where the source relates that frame to the site's fixed frame (``to_site``),
 the same points are also binned on a ``COVERAGE_CELL_M`` grid of the site frame's
-horizontal plane (``scenes.coverage_cells``): scenes of one site that overlap share
-cells, which is what the size-frequency analysis needs to count overlapping ground
-once (``rockcat.catalog.unique``).
+horizontal plane: scenes of one site that overlap share cells, which is what the
+size-frequency analysis needs to count overlapping ground once
+(``rockcat.catalog.unique``). A cell's key is floor(x / cell) * 2^32 + floor(y / cell)
++ 2^31 (int64, ordered by x then y), and a scene stores its cells as runs of
+consecutive keys (``scenes.coverage_starts``, ``scenes.coverage_lengths``): a frame's
+ground is a few hundred runs where it is thousands of cells.
 """
 
 from __future__ import annotations
@@ -28,9 +31,40 @@ _OFFSET = np.int64(1 << 31)
 
 def cell_keys(xy: np.ndarray, cell_m: float) -> np.ndarray:
     """Return the sorted unique int64 keys of the ``cell_m`` cells holding the points
-    ``xy`` (n, 2; m): key = (ix + 2^31) * 2^32 + (iy + 2^31), ix = floor(x / cell_m)."""
-    ij = np.floor(xy / cell_m).astype(np.int64) + _OFFSET
-    return np.unique((ij[:, 0] << np.int64(32)) | ij[:, 1])
+    ``xy`` (n, 2; m): key = ix * 2^32 + iy + 2^31, ix = floor(x / cell_m), iy likewise
+    (|ix|, |iy| < 2^31: any site frame)."""
+    ij = np.floor(np.asarray(xy, np.float64) / cell_m).astype(np.int64)
+    return np.unique(ij[:, 0] * np.int64(1 << 32) + ij[:, 1] + _OFFSET)
+
+
+def cell_runs(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return sorted unique cell keys as runs of consecutive keys: (first key of each
+    run int64, run length int32); ``run_cells`` undoes it."""
+    keys = np.asarray(keys, np.int64)
+    first = np.flatnonzero(np.diff(keys, prepend=keys[:1] - 2) != 1)
+    return keys[first], np.diff(np.append(first, keys.size)).astype(np.int32)
+
+
+def run_cells(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Return the cell keys (int64) of runs (``cell_runs``), run by run."""
+    starts = np.asarray(starts, np.int64)
+    lengths = np.asarray(lengths, np.int64)
+    base = np.repeat(starts - np.cumsum(lengths) + lengths, lengths)
+    return base + np.arange(int(lengths.sum()), dtype=np.int64)
+
+
+def union_cells(starts: np.ndarray, lengths: np.ndarray) -> int:
+    """Return how many distinct cells the runs (``starts``, ``lengths``: the runs of
+    several scenes together) cover: the length of the union of their key intervals."""
+    starts = np.asarray(starts, np.int64)
+    if starts.size == 0:
+        return 0
+    o = np.argsort(starts, kind="stable")
+    s = starts[o]
+    e = s + np.asarray(lengths, np.int64)[o]
+    reach = np.maximum.accumulate(e)  # the furthest end of the runs so far
+    before = np.concatenate([s[:1], reach[:-1]])
+    return int(np.clip(e - np.maximum(s, before), 0, None).sum())
 
 
 def _ground_points(state: xr.Dataset, config: PipelineConfig) -> np.ndarray | None:
@@ -61,9 +95,9 @@ def imaged_area(state: xr.Dataset, config: PipelineConfig) -> float | None:
 
 
 def site_cells(state: xr.Dataset, config: PipelineConfig) -> np.ndarray | None:
-    """Return the keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the site
-    frame's horizontal (x, y) plane that the scene's ground points fall in, or ``None``
-    when the scene has no XYZ image or no relation to a site frame."""
+    """Return the sorted keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the
+    site frame's horizontal (x, y) plane that the scene's ground points fall in, or
+    ``None`` when the scene has no XYZ image or no relation to a site frame."""
     pts = _ground_points(state, config)
     if pts is None or "to_site" not in state.attrs:
         return None

@@ -8,8 +8,8 @@ Version history (evolve only by adding nullable columns, and bump the version):
   sensor poses) share one map.
 * 3 — ``scenes`` gains ``instrument``, ``site``, ``drive``, ``acquired_at`` (so that a
   scene-level condition selects scenes as it selects rocks), ``site_frame``,
-  ``coverage_cell_m`` and ``coverage_cells`` (the ground the scene covers in the site
-  frame, for counting overlapping frames once).
+  ``coverage_cell_m``, ``coverage_starts`` and ``coverage_lengths`` (the ground the
+  scene covers in the site frame, for counting overlapping frames once).
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -109,9 +109,10 @@ SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("image_only", pa.bool_(), "true when the scene ran without XYZ"),
     ("n_rocks", pa.int32(), "rocks catalogued for the scene"),
     ("imaged_area_m2", pa.float64(), "ground area covered within the accepted range (m^2)"),
-    ("site_frame", pa.string(), "fixed frame of coverage_cells and of the rocks' site_x/y/z (SITE_FRAME, WORLD_FRAME)"),
-    ("coverage_cell_m", pa.float64(), "cell size of coverage_cells (m)"),
-    ("coverage_cells", pa.list_(pa.int64()), "cells of the site frame's x-y plane holding the imaged ground: (floor(x/cell) + 2^31) * 2^32 + floor(y/cell) + 2^31"),
+    ("site_frame", pa.string(), "fixed frame of the coverage and of the rocks' site_x/y/z (SITE_FRAME, WORLD_FRAME)"),
+    ("coverage_cell_m", pa.float64(), "cell size of the coverage grid on the site frame's x-y plane (m)"),
+    ("coverage_starts", pa.list_(pa.int64()), "imaged ground as runs of consecutive cell keys, key = floor(x/cell) * 2^32 + floor(y/cell) + 2^31: each run's first key"),
+    ("coverage_lengths", pa.list_(pa.int32()), "cells in each run of coverage_starts"),
     ("timings", pa.map_(pa.string(), pa.float64()), "seconds per stage (load, segment, ...)"),
     ("seconds", pa.float64(), "total processing seconds"),
     ("run_id", pa.string(), "the run whose rows are live for this scene"),

@@ -134,45 +134,67 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     import duckdb
 
     from rockcat.catalog.query import check_read_only, connect
-    from rockcat.catalog.unique import MatchParams, duplicate_of, union_area
+    from rockcat.catalog.unique import MatchParams, claims, union_area
     from rockcat.errors import RockcatError
 
-    cond = f"WHERE diameter_m IS NOT NULL AND ({where})" if where else "WHERE diameter_m IS NOT NULL"
-    sql = ("SELECT rock_id, scene_id, mission, site, site_frame, site_x_m, site_y_m, diameter_m, range_m "
-           f"FROM rocks {cond}")
-    check_read_only(sql)
-    scene_sql = ("SELECT scene_id, mission, site, site_frame, imaged_area_m2, coverage_cell_m, coverage_cells "
-                 "FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL")
+    cover = ", coverage_cell_m, coverage_starts, coverage_lengths" if dedupe else ""
+    area_sql = ("SELECT scene_id, mission, site, site_frame, imaged_area_m2" + cover +
+                " FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL")
+    cols = "diameter_m, scene_id, mission, site, site_frame, site_x_m, site_y_m, range_m" if dedupe else "diameter_m"
+    rock_cond = f"diameter_m IS NOT NULL AND ({where})" if where else "diameter_m IS NOT NULL"
     con = connect(catalog)
     try:
-        try:
-            rocks = con.execute(sql).fetchdf()
-        except duckdb.Error as e:
-            raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
         filtered = False
         if where:
             try:
-                scenes = con.execute(f"{scene_sql} AND ({where})").fetchdf()
+                check_read_only(f"{area_sql} AND ({where})")
+                con.execute(f"CREATE TEMP TABLE area AS {area_sql} AND ({where})")
                 filtered = True
             except duckdb.BinderException:  # the condition names rock columns
-                scenes = con.execute(scene_sql).fetchdf()
-        else:
-            scenes = con.execute(scene_sql).fetchdf()
+                pass
+            except duckdb.Error as e:
+                raise RockcatError(f"{catalog}: the condition {where!r} is not SQL DuckDB reads: {e}") from None
+        if not filtered:
+            con.execute(f"CREATE TEMP TABLE area AS {area_sql}")
+        sql = f"SELECT {cols} FROM rocks WHERE {rock_cond} AND scene_id IN (SELECT scene_id FROM area)"
+        check_read_only(sql)
+        try:
+            rocks = con.sql(sql).to_arrow_table()
+        except duckdb.Error as e:
+            raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
+        scenes = con.execute("SELECT * FROM area").fetchdf()
     finally:
         con.close()
     summed = float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
     if not summed:
         raise RockcatError(f"{catalog}: no scene with an imaged area (image-only and TOF scenes have none)")
-    rocks = rocks[rocks["scene_id"].isin(scenes["scene_id"])]  # rocks of the area's scenes only
+    d = rocks.column("diameter_m").to_numpy().astype(float)  # null-free: the query wants a diameter
     dups = 0
     area = summed
     if dedupe:
-        dup = duplicate_of(rocks, match or MatchParams())
-        dups = int(dup.notna().sum())
-        rocks = rocks[dup.isna()]
+        site, scene, usable = _codes(rocks)
+        f = lambda name: rocks.column(name).to_numpy().astype(float)  # noqa: E731  (nulls: NaN)
+        owner = claims(site, scene, f("site_x_m"), f("site_y_m"), d, f("range_m"), usable, match or MatchParams())
+        dups = int((owner >= 0).sum())
+        d = d[owner < 0]
         area = union_area(scenes)
-    base = compute(rocks["diameter_m"].to_numpy(float), area, d_min, d_max)
+    base = compute(d, area, d_min, d_max)
     return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered)
+
+
+def _codes(rocks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return integer codes of each rock's site group (``mission``, ``site``,
+    ``site_frame``) and scene, and whether it has a site index and frame, from an Arrow
+    table of rocks."""
+    import pyarrow.compute as pc
+
+    def code(name: str) -> tuple[np.ndarray, int]:
+        enc = pc.dictionary_encode(rocks.column(name).combine_chunks())
+        return pc.fill_null(enc.indices, -1).to_numpy().astype(np.int64) + 1, len(enc.dictionary) + 1
+
+    (m, _), (s, ns), (f, nf) = code("mission"), code("site"), code("site_frame")
+    usable = (s > 0) & (f > 0)
+    return (m * ns + s) * nf + f, code("scene_id")[0], usable
 
 
 def plot(sfd: SFD, out: Path) -> Path:

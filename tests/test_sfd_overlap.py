@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rockcat.catalog.coverage import cell_keys
+from rockcat.catalog.coverage import cell_keys, cell_runs, run_cells, union_cells
 from rockcat.catalog.query import query
 from rockcat.catalog.sfd import from_catalog
 from rockcat.catalog.unique import duplicate_of, union_area
@@ -40,20 +40,50 @@ def test_the_same_rock_from_another_scene_is_a_duplicate_of_the_nearest_view():
     assert duplicate_of(same).isna().all()
 
 
+def test_a_kept_rock_is_never_claimed_later():
+    # a:0 is nearest its camera: it keeps itself and claims b's nearest piece b:0; b:1,
+    # taken after it, must not claim a:0 back (that would drop a rock from the count)
+    rocks = pd.DataFrame([
+        _rock("a:0", "a", 0.0, 0.0, 0.40, 1.0),
+        _rock("b:0", "b", 0.05, 0.0, 0.40, 5.0),
+        _rock("b:1", "b", 0.12, 0.0, 0.40, 2.0),
+    ])
+    assert duplicate_of(rocks).tolist() == [None, "a:0", None]
+
+
+def _cover(lo, hi):
+    """Coverage runs of the 0.25 m cells lo..hi-1 along x at y = 0."""
+    keys = cell_keys(np.column_stack([np.arange(lo, hi) * 0.25 + 0.1, np.zeros(hi - lo)]), 0.25)
+    starts, lengths = cell_runs(keys)
+    return {"coverage_cell_m": 0.25, "coverage_starts": starts, "coverage_lengths": lengths}
+
+
 def test_union_area_counts_shared_cells_once():
-    cells = lambda lo, hi: cell_keys(np.column_stack([np.arange(lo, hi) * 0.25 + 0.1, np.zeros(hi - lo)]), 0.25)
+    site = {"mission": "MER2", "site": 5, "site_frame": "SITE_FRAME"}
     scenes = pd.DataFrame([
-        {"mission": "MER2", "site": 5, "site_frame": "SITE_FRAME", "imaged_area_m2": 100.0,
-         "coverage_cell_m": 0.25, "coverage_cells": cells(0, 1000)},
-        {"mission": "MER2", "site": 5, "site_frame": "SITE_FRAME", "imaged_area_m2": 100.0,
-         "coverage_cell_m": 0.25, "coverage_cells": cells(500, 1500)},
-        {"mission": "MER2", "site": 6, "site_frame": "SITE_FRAME", "imaged_area_m2": 80.0,
-         "coverage_cell_m": 0.25, "coverage_cells": cells(0, 1000)},   # another site: no overlap
-        {"mission": "MER2", "site": 5, "site_frame": None, "imaged_area_m2": 30.0,
-         "coverage_cell_m": None, "coverage_cells": None},              # no coverage: as it is
+        {**site, "imaged_area_m2": 100.0, **_cover(0, 1000)},
+        {**site, "imaged_area_m2": 100.0, **_cover(500, 1500)},
+        {**site, "site": 6, "imaged_area_m2": 80.0, **_cover(0, 1000)},   # another site: no overlap
+        {**site, "imaged_area_m2": 30.0, "coverage_cell_m": None, "coverage_starts": None,
+         "coverage_lengths": None},                                       # no coverage: as it is
     ])
     assert union_area(scenes) == pytest.approx(150.0 + 80.0 + 30.0)
     assert union_area(scenes.iloc[[0, 2, 3]]) == pytest.approx(210.0)
+
+
+def test_coverage_runs_hold_every_cell_and_count_the_union():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a = cell_keys(rng.uniform(-40, 40, (rng.integers(1, 300), 2)), 0.25)
+        b = cell_keys(rng.uniform(-40, 40, (rng.integers(1, 300), 2)), 0.25)
+        (sa, la), (sb, lb) = cell_runs(a), cell_runs(b)
+        assert np.array_equal(run_cells(sa, la), a)
+        assert union_cells(np.r_[sa, sb], np.r_[la, lb]) == np.union1d(a, b).size
+    # keys order cells by x, then y; a frame's ground is far fewer runs than cells
+    gx, gy = np.meshgrid(np.arange(-10, 10, 0.25), np.arange(2, 12, 0.25))
+    keys = cell_keys(np.column_stack([gx.ravel(), gy.ravel()]) + 0.1, 0.25)
+    assert np.array_equal(keys >> 32, np.repeat(np.arange(-40, 40), 40))
+    assert cell_runs(keys)[0].size == 80 and keys.size == 3200
 
 
 def _copy_as_new_product(archive):

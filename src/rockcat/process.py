@@ -38,7 +38,7 @@ class SceneOutcome:
     image_only: bool | None = None
     imaged_area_m2: float | None = None
     site_frame: str | None = None
-    coverage_cells: Any = None  # sorted int64 cell keys (rockcat.catalog.coverage) or None
+    coverage_cells: Any = None  # sorted int64 site-frame cell keys (rockcat.catalog.coverage) or None
     processed_at: datetime = field(default_factory=lambda: datetime.now(timezone.utc))
     traceback: str | None = None
     artifacts: dict[str, bytes] = field(default_factory=dict)  # e.g. the labelled cloud (PLY)
@@ -126,10 +126,11 @@ def _failed(scene: Scene, t_start: float) -> SceneOutcome:
 
 def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | None) -> dict[str, Any]:
     """Return the ``scenes`` record of an outcome (``SCENES_SCHEMA``)."""
-    from rockcat.catalog.coverage import COVERAGE_CELL_M
+    from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_runs
     from rockcat.catalog.rows import parse_time
 
     s = outcome.scene
+    runs = cell_runs(outcome.coverage_cells) if outcome.coverage_cells is not None else None
     pipeline = KIND_PIPELINE[s.kind]
     return {
         "scene_id": safe_text(s.scene_id),
@@ -155,8 +156,9 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "n_rocks": outcome.n_rocks,
         "imaged_area_m2": outcome.imaged_area_m2,
         "site_frame": outcome.site_frame,
-        "coverage_cell_m": COVERAGE_CELL_M if outcome.coverage_cells is not None else None,
-        "coverage_cells": None if outcome.coverage_cells is None else outcome.coverage_cells.tolist(),
+        "coverage_cell_m": COVERAGE_CELL_M if runs else None,
+        "coverage_starts": runs[0].tolist() if runs else None,
+        "coverage_lengths": runs[1].tolist() if runs else None,
         "timings": list(outcome.timings.items()),
         "seconds": outcome.timings.get("total"),
         "run_id": live_run_id,
