@@ -84,23 +84,28 @@ def _ground_points(state: xr.Dataset, config: PipelineConfig) -> np.ndarray | No
     return pts
 
 
-def imaged_area(state: xr.Dataset, config: PipelineConfig) -> float | None:
-    """Return the ground area (m^2) covered by valid XYZ within the accepted range: the
-    occupied ``AREA_CELL_M`` cells of the XYZ frame's horizontal plane. A source may
-    give it instead (attribute ``imaged_area_m2``); ``None`` for image-only scenes."""
+def to_site_matrix(attrs) -> np.ndarray | None:
+    """Return the state's ``to_site`` (4 x 4: its frame into the fixed frame named by
+    ``site_frame``), or None when the source gave none."""
+    return np.asarray(json.loads(attrs["to_site"]), float) if "to_site" in attrs else None
+
+
+def ground_coverage(state: xr.Dataset, config: PipelineConfig) -> tuple[float | None, np.ndarray | None]:
+    """Return the scene's imaged area (m^2) and its site-frame cells, from one pass over
+    its ground points:
+
+    * the area covered by valid XYZ within the accepted range: the occupied
+      ``AREA_CELL_M`` cells of the XYZ frame's horizontal plane (a source may give it
+      instead, attribute ``imaged_area_m2``; None for image-only scenes);
+    * the sorted keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the site
+      frame's horizontal (x, y) plane holding those points (None without XYZ or without
+      a relation to a site frame)."""
     pts = _ground_points(state, config)
     if pts is None:
-        return float(state.attrs["imaged_area_m2"]) if "imaged_area_m2" in state.attrs else None
-    return float(len(cell_keys(pts[:, :2], AREA_CELL_M)) * AREA_CELL_M ** 2)
-
-
-def site_cells(state: xr.Dataset, config: PipelineConfig) -> np.ndarray | None:
-    """Return the sorted keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the
-    site frame's horizontal (x, y) plane that the scene's ground points fall in, or
-    ``None`` when the scene has no XYZ image or no relation to a site frame."""
-    pts = _ground_points(state, config)
-    if pts is None or "to_site" not in state.attrs:
-        return None
-    m = np.asarray(json.loads(state.attrs["to_site"]), float)
+        return (float(state.attrs["imaged_area_m2"]) if "imaged_area_m2" in state.attrs else None), None
+    area = float(len(cell_keys(pts[:, :2], AREA_CELL_M)) * AREA_CELL_M ** 2)
+    m = to_site_matrix(state.attrs)
+    if m is None:
+        return area, None
     site = pts @ m[:3, :3].T + m[:3, 3]
-    return cell_keys(site[:, :2], COVERAGE_CELL_M)
+    return area, cell_keys(site[:, :2], COVERAGE_CELL_M)

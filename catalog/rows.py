@@ -10,6 +10,7 @@ import numpy as np
 import pyarrow as pa
 import xarray as xr
 
+from rockcat.catalog.coverage import to_site_matrix
 from rockcat.catalog.schema import ROCKS_FILE_SCHEMA
 from rockcat.scene import Scene, safe_text
 
@@ -39,9 +40,9 @@ def _fill_site(cols: dict[str, list], attrs, n: int) -> None:
     """Fill ``site_x/y/z_m`` and ``site_frame`` from the centroids and the state's
     ``to_site`` (4 x 4 matrix, JSON: the frame of x/y/z into the fixed frame named by
     ``site_frame``), when the source gave one."""
-    if "to_site" not in attrs or not n:
+    m = to_site_matrix(attrs)
+    if m is None or not n:
         return
-    m = np.asarray(json.loads(attrs["to_site"]), float)
     c = np.array([[np.nan if v is None else v for v in cols[k]] for k in ("x_m", "y_m", "z_m")], float)
     site = m[:3, :3] @ c + m[:3, 3:4]
     ok = np.isfinite(site).all(axis=0)

@@ -77,7 +77,7 @@ def run_pipeline(scene: Scene, config: PipelineConfig) -> tuple[xr.Dataset, dict
 
 def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: int = 2) -> SceneOutcome:
     """Process one scene; never raises for a bad scene (the outcome records the error)."""
-    from rockcat.catalog.coverage import imaged_area, site_cells
+    from rockcat.catalog.coverage import ground_coverage
     from rockcat.catalog.rows import rocks_table
 
     t_start = time.perf_counter()
@@ -95,9 +95,10 @@ def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: in
 
                 artifacts["cloud.ply"] = labelled_ply(state)
             image_only = "xyz" not in state if scene.kind != "tof" else None
+            area, cells = ground_coverage(state, config)
             return SceneOutcome(scene, "ok", table, timings=timings, image_only=image_only,
-                                imaged_area_m2=imaged_area(state, config), site_frame=state.attrs.get("site_frame"),
-                                coverage_cells=site_cells(state, config), artifacts=artifacts)
+                                imaged_area_m2=area, site_frame=state.attrs.get("site_frame"),
+                                coverage_cells=cells, artifacts=artifacts)
         except TRANSIENT:
             if attempt < retries:
                 time.sleep(0.5 * (attempt + 1))
@@ -124,6 +125,12 @@ def _failed(scene: Scene, t_start: float) -> SceneOutcome:
                         timings={"total": time.perf_counter() - t_start}, traceback=traceback.format_exc())
 
 
+def _meta_text(scene: Scene, key: str) -> str | None:
+    """Return a label value of the scene as catalogue text, or None."""
+    v = scene.meta.get(key)
+    return None if v is None else safe_text(str(v))
+
+
 def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | None) -> dict[str, Any]:
     """Return the ``scenes`` record of an outcome (``SCENES_SCHEMA``)."""
     from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_runs
@@ -138,10 +145,10 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "source": s.source,
         "root": safe_text(s.root),
         "source_paths": [safe_text(p) for p in s.paths],
-        "product_id": safe_text(str(s.meta["product_id"])) if s.meta.get("product_id") is not None else None,
-        "mission": safe_text(str(s.meta["mission"])) if s.meta.get("mission") is not None else None,
+        "product_id": _meta_text(s, "product_id"),
+        "mission": _meta_text(s, "mission"),
         "sol": s.meta.get("sol"),
-        "instrument": safe_text(str(s.meta["instrument"])) if s.meta.get("instrument") is not None else None,
+        "instrument": _meta_text(s, "instrument"),
         "site": s.meta.get("site"),
         "drive": s.meta.get("drive"),
         "acquired_at": parse_time(s.meta.get("acquired_at")),
@@ -156,9 +163,9 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "n_rocks": outcome.n_rocks,
         "imaged_area_m2": outcome.imaged_area_m2,
         "site_frame": outcome.site_frame,
-        "coverage_cell_m": COVERAGE_CELL_M if runs else None,
-        "coverage_starts": runs[0].tolist() if runs else None,
-        "coverage_lengths": runs[1].tolist() if runs else None,
+        "coverage_cell_m": COVERAGE_CELL_M if runs is not None else None,
+        "coverage_starts": runs[0].tolist() if runs is not None else None,
+        "coverage_lengths": runs[1].tolist() if runs is not None else None,
         "timings": list(outcome.timings.items()),
         "seconds": outcome.timings.get("total"),
         "run_id": live_run_id,
