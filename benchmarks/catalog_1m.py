@@ -36,7 +36,7 @@ def build(path: Path, rocks: int, scenes: int) -> float:
     from rockcat.catalog.schema import ROCKS_FILE_SCHEMA, SCENES_SCHEMA
     from rockcat.catalog.store import Catalog
 
-    from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_keys, cell_runs
+    from rockcat.catalog.coverage import COVERAGE_CELL_M, RANGE_BAND_M, banded_cells, cell_runs, run_bands
 
     rng = np.random.default_rng(0)
     per = rocks // scenes
@@ -53,9 +53,12 @@ def build(path: Path, rocks: int, scenes: int) -> float:
                 pop_xy = rng.uniform(0, 1, (480, 2)) * [30, 20]
                 pop_d = 0.05 + rng.exponential(0.12, 480)
             origin = rng.uniform(0, 10, 2)  # frames of a site overlap by about half
+            camera = origin + [-2.0, 5.0]  # looking along +x at its 20 x 10 m of ground
             inside = np.flatnonzero(((pop_xy >= origin) & (pop_xy < origin + [20, 10])).all(axis=1))
             seen = rng.choice(inside, per, replace=len(inside) < per)  # each frame sees rocks of its ground
             xy = pop_xy[seen] + rng.normal(0, 0.03, (per, 2))
+            ground = footprint + origin
+            band = (np.linalg.norm(ground - camera, axis=1) // RANGE_BAND_M).astype(np.int8)
             d = pop_d[seen] * rng.uniform(0.95, 1.05, per)
             cols = {f.name: pa.nulls(per, f.type) for f in ROCKS_FILE_SCHEMA}
             cols.update({
@@ -63,7 +66,7 @@ def build(path: Path, rocks: int, scenes: int) -> float:
                 "scene_id": pa.array([sid] * per), "run_id": pa.array(["bench"] * per),
                 "sol": pa.array(np.full(per, 1800 + s % 300, np.int32)),
                 "diameter_m": pa.array(d), "width_m": pa.array(d), "height_m": pa.array(d * 0.5),
-                "range_m": pa.array(rng.uniform(2, 30, per)), "angularity": pa.array(rng.random(per) * 0.1),
+                "range_m": pa.array(np.linalg.norm(xy - camera, axis=1)), "angularity": pa.array(rng.random(per) * 0.1),
                 "circularity": pa.array(rng.random(per)), "method": pa.array(["small"] * per),
                 "site": pa.array(np.full(per, site, np.int32)), "site_frame": pa.array(["SITE_FRAME"] * per),
                 "site_x_m": pa.array(xy[:, 0]), "site_y_m": pa.array(xy[:, 1]),
@@ -73,8 +76,11 @@ def build(path: Path, rocks: int, scenes: int) -> float:
             row.update(scene_id=sid, source_kind="rover", status="ok", run_id="bench", n_rocks=per, sol=1800 + s % 300,
                        imaged_area_m2=200.0, processed_at=now, input_hash="h", pipeline_hash="p",
                        site=site, site_frame="SITE_FRAME", coverage_cell_m=COVERAGE_CELL_M)
-            starts, lengths = cell_runs(cell_keys(footprint + origin, COVERAGE_CELL_M))
-            row.update(coverage_starts=starts.tolist(), coverage_lengths=lengths.tolist())
+            keys, bands = banded_cells(ground, band, COVERAGE_CELL_M)
+            starts, lengths = cell_runs(keys, bands)
+            row.update(coverage_starts=starts.tolist(), coverage_lengths=lengths.tolist(),
+                       coverage_bands=run_bands(keys, bands, starts).tolist(),
+                       area_by_range_m2=(np.bincount(band, minlength=30) * COVERAGE_CELL_M ** 2).tolist())
             w.commit(row, table, {"source_kind": "rover", "mission": "MER2"})
     return time.perf_counter() - t0
 
@@ -108,6 +114,7 @@ def main() -> int:
             print(f"  compact: {time.perf_counter() - t0:.1f} s")
         for name, cmd in (("sfd", RC + ["sfd", "--catalog", str(cat), "--out", str(base / "sfd")]),
                           ("sfd plain", RC + ["sfd", "--catalog", str(cat), "--out", str(base / "sfd"), "--no-dedupe"]),
+                          ("sfd <10 m", RC + ["sfd", "--catalog", str(cat), "--out", str(base / "sfd"), "--max-range", "10"]),
                           ("group-by", RC + ["query", "--catalog", str(cat), group, "--max-rows", "5"])):
             dt, mem, err = timed(cmd)
             print(f"{label:18s} {name:9s} {dt:6.2f} s (process total, incl. start-up)  peak RSS {mem:6.0f} MiB", flush=True)
@@ -122,8 +129,11 @@ def main() -> int:
     t2 = time.perf_counter()
     query(cat, group)
     t3 = time.perf_counter()
+    near = from_catalog(cat, max_range_m=10)
+    t4 = time.perf_counter()
     print(f"in-process (compacted): sfd compute {t1 - t0:.2f} s ({sfd.duplicates} repeat observations, "
           f"area {sfd.area_m2:.0f} of {sfd.summed_area_m2:.0f} m^2), without dedupe {t2 - t1:.2f} s, "
+          f"within 10 m {t4 - t3:.2f} s ({near.diameters_m.size} rocks over {near.area_m2:.0f} m^2), "
           f"group-by {t3 - t2:.2f} s, peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
     if not a.keep:
         shutil.rmtree(base)

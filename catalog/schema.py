@@ -10,6 +10,10 @@ Version history (evolve only by adding nullable columns, and bump the version):
   scene-level condition selects scenes as it selects rocks), ``site_frame``,
   ``coverage_cell_m``, ``coverage_starts`` and ``coverage_lengths`` (the ground the
   scene covers in the site frame, for counting overlapping frames once).
+* 4 — ``scenes`` gains ``notes`` (what the pipeline inferred about the input: a unit
+  guessed, the TOF intensity rule swapped for other sensor units), and
+  ``area_by_range_m2`` and ``coverage_bands`` (the imaged area and the coverage cells
+  by 1 m band of range from the camera, for a size-frequency analysis within a range).
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -23,7 +27,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -108,11 +112,14 @@ SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("error_stage", pa.string(), "slot and plugin that failed (or load)"),
     ("image_only", pa.bool_(), "true when the scene ran without XYZ"),
     ("n_rocks", pa.int32(), "rocks catalogued for the scene"),
+    ("notes", pa.list_(pa.string()), "what the source and stages inferred about the input (units guessed, a rule swapped for one that fits the data)"),
     ("imaged_area_m2", pa.float64(), "ground area covered within the accepted range (m^2)"),
+    ("area_by_range_m2", pa.list_(pa.float64()), "imaged_area_m2 by range from the camera centre: item i covers [i, i + 1) m (m^2)"),
     ("site_frame", pa.string(), "fixed frame of the coverage and of the rocks' site_x/y/z (SITE_FRAME, WORLD_FRAME)"),
     ("coverage_cell_m", pa.float64(), "cell size of the coverage grid on the site frame's x-y plane (m)"),
     ("coverage_starts", pa.list_(pa.int64()), "imaged ground as runs of consecutive cell keys, key = floor(x/cell) * 2^32 + floor(y/cell) + 2^31: each run's first key"),
     ("coverage_lengths", pa.list_(pa.int32()), "cells in each run of coverage_starts"),
+    ("coverage_bands", pa.list_(pa.int8()), "range band of each run: its cells' nearest points lie [b, b + 1) m from the camera"),
     ("timings", pa.map_(pa.string(), pa.float64()), "seconds per stage (load, segment, ...)"),
     ("seconds", pa.float64(), "total processing seconds"),
     ("run_id", pa.string(), "the run whose rows are live for this scene"),

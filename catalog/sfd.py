@@ -114,13 +114,16 @@ class CatalogSFD(SFD):
     """An SFD drawn from a catalogue, with what went into it."""
 
     duplicates: int = 0  # rocks left out as another scene's observation of the same rock
-    summed_area_m2: float = 0.0  # the plain sum of the scenes' imaged areas
+    summed_area_m2: float = 0.0  # the plain sum of the scenes' imaged areas (within the range window)
     area_filtered: bool = False  # the condition selected the scenes of the area too
+    range_window_m: tuple[float, float | None] | None = None  # [min, max) range from the camera, when limited
+    no_range_bands: int = 0  # scenes left out of a range window: catalogued without area by range
 
 
 def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0.1,
                  d_max: float | None = None, dedupe: bool = True,
-                 match: "MatchParams | None" = None) -> CatalogSFD:
+                 match: "MatchParams | None" = None, min_range_m: float = 0.0,
+                 max_range_m: float | None = None) -> CatalogSFD:
     """Compute the SFD of the catalogue's rocks (optionally filtered by a SQL condition
     on ``rocks``) over the imaged area of the ok scenes that have one; only those
     scenes' rocks count (a TOF boulder, an image-only rock have no area to be over).
@@ -128,20 +131,33 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     A condition on scene-level columns only (``sol``, ``site``, ``mission``, ...: columns
     of ``scenes`` too) selects the scenes of the area as well; a condition naming rock
     columns (``range_m``, ``method``, ...) leaves the area that of every scene
-    (``area_filtered`` False). With ``dedupe`` (the default) a rock seen in several
-    scenes of one site counts once and overlapping ground once
-    (``rockcat.catalog.unique``)."""
+    (``area_filtered`` False). ``min_range_m`` / ``max_range_m`` (whole multiples of
+    ``RANGE_BAND_M``, 1 m) keep both to a window of range from the camera: rocks with
+    ``range_m`` in [min, max) over the ground imaged at those ranges; scenes catalogued
+    without area by range (before schema 4) are then left out (``no_range_bands``).
+    With ``dedupe`` (the default) a rock seen in several scenes of one site counts once
+    and overlapping ground once (``rockcat.catalog.unique``)."""
     import duckdb
 
+    from rockcat.catalog.coverage import RANGE_BAND_M
     from rockcat.catalog.query import check_read_only, connect
     from rockcat.catalog.unique import MatchParams, claims, union_area
     from rockcat.errors import RockcatError
 
+    bands = _range_bands(min_range_m, max_range_m, RANGE_BAND_M)
     cover = ", coverage_cell_m, coverage_starts, coverage_lengths" if dedupe else ""
-    area_sql = ("SELECT scene_id, mission, site, site_frame, imaged_area_m2" + cover +
-                " FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL")
+    if bands:
+        cover += ", area_by_range_m2" + (", coverage_bands" if dedupe else "")
+    ok_sql = "FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL"
+    area_sql = f"SELECT scene_id, mission, site, site_frame, imaged_area_m2{cover} {ok_sql}"
+    if bands:
+        area_sql += " AND area_by_range_m2 IS NOT NULL"
     cols = "diameter_m, scene_id, mission, site, site_frame, site_x_m, site_y_m, range_m" if dedupe else "diameter_m"
     rock_cond = f"diameter_m IS NOT NULL AND ({where})" if where else "diameter_m IS NOT NULL"
+    if bands:
+        rock_cond += f" AND range_m >= {float(min_range_m)!r}"
+        if max_range_m is not None:
+            rock_cond += f" AND range_m < {float(max_range_m)!r}"
     con = connect(catalog)
     try:
         filtered = False
@@ -163,11 +179,21 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
         except duckdb.Error as e:
             raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
         scenes = con.execute("SELECT * FROM area").fetchdf()
+        unbanded = 0
+        if bands:
+            cond = f" AND ({where})" if filtered else ""
+            unbanded = con.execute(f"SELECT count(*) {ok_sql} AND area_by_range_m2 IS NULL{cond}").fetchone()[0]
     finally:
         con.close()
-    summed = float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
+    if bands:
+        summed = float(sum(np.sum(v[bands[0]:bands[1]]) for v in scenes["area_by_range_m2"]))
+    else:
+        summed = float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
     if not summed:
-        raise RockcatError(f"{catalog}: no scene with an imaged area (image-only and TOF scenes have none)")
+        within = f" within {_window_text(min_range_m, max_range_m)} of the camera" if bands else ""
+        raise RockcatError(f"{catalog}: no scene with an imaged area{within} (image-only and TOF scenes have none"
+                           + (f"; {unbanded} scenes were catalogued without area by range: reprocess them "
+                              "with --force" if unbanded else "") + ")")
     d = rocks.column("diameter_m").to_numpy().astype(float)  # null-free: the query wants a diameter
     dups = 0
     area = summed
@@ -177,9 +203,29 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
         owner = claims(site, scene, f("site_x_m"), f("site_y_m"), d, f("range_m"), usable, match or MatchParams())
         dups = int((owner >= 0).sum())
         d = d[owner < 0]
-        area = union_area(scenes)
+        area = union_area(scenes, bands)
     base = compute(d, area, d_min, d_max)
-    return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered)
+    return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered,
+                      range_window_m=(float(min_range_m), max_range_m) if bands else None,
+                      no_range_bands=int(unbanded))
+
+
+def _range_bands(lo: float, hi: float | None, band_m: float) -> tuple[int, int] | None:
+    """Return the range bands [first, end) of the window [lo, hi) m, None for no window;
+    raise ``RockcatError`` for a window that is not whole bands."""
+    from rockcat.errors import RockcatError
+
+    if not lo and hi is None:
+        return None
+    edges = [lo] + ([hi] if hi is not None else [])
+    if any(v < 0 or abs(v / band_m - round(v / band_m)) > 1e-9 for v in edges) or (hi is not None and hi <= lo):
+        raise RockcatError(f"range window {_window_text(lo, hi)}: the area is stored per {band_m:g} m band of range, "
+                           f"so give whole multiples of {band_m:g} m, minimum under maximum")
+    return int(round(lo / band_m)), (int(round(hi / band_m)) if hi is not None else 1 << 30)
+
+
+def _window_text(lo: float, hi: float | None) -> str:
+    return f"{lo:g}-{hi:g} m" if hi is not None else f">= {lo:g} m"
 
 
 def _codes(rocks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -192,19 +192,33 @@ def _claim(indptr, nbr, scene, rank, order):
     return owner
 
 
-def union_area(scenes: pd.DataFrame) -> float:
-    """Return the imaged area (m^2) of ``scenes`` with overlapping ground counted once.
+def union_area(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> float:
+    """Return the imaged area (m^2) of ``scenes`` with overlapping ground counted once;
+    with ``bands`` = (first, end), only the ground of range bands first <= b < end
+    (``rockcat.catalog.coverage.RANGE_BAND_M``).
 
     ``scenes`` needs ``imaged_area_m2``, ``mission``, ``site``, ``site_frame``,
     ``coverage_cell_m``, ``coverage_starts`` and ``coverage_lengths`` (see the module
-    docstring)."""
+    docstring), and with ``bands`` ``area_by_range_m2`` (not null) and
+    ``coverage_bands``."""
     scenes = scenes[scenes["imaged_area_m2"].notna()]
-    has = (scenes["coverage_starts"].notna() & scenes["site_frame"].notna() & scenes["site"].notna()).to_numpy()
-    total = float(scenes.loc[~has, "imaged_area_m2"].sum())
+    if bands is None:
+        areas = scenes["imaged_area_m2"].to_numpy(float)
+    else:
+        areas = np.array([float(np.sum(v[bands[0]:bands[1]])) for v in scenes["area_by_range_m2"]])
+    has = scenes["coverage_starts"].notna() & scenes["site_frame"].notna() & scenes["site"].notna()
+    if bands is not None:
+        has &= scenes["coverage_bands"].notna()
+    has = has.to_numpy()
+    total = float(areas[~has].sum())
+    scenes = scenes.assign(_area=areas)
     for _, g in scenes[has].groupby(SITE_KEY + ["coverage_cell_m"], dropna=False, sort=False):
         lengths = np.concatenate([np.asarray(v, np.int64) for v in g["coverage_lengths"]])
-        n_all = int(lengths.sum())
         starts = np.concatenate([np.asarray(v, np.int64) for v in g["coverage_starts"]])
-        area = float(g["imaged_area_m2"].sum())
-        total += area * (union_cells(starts, lengths) / n_all if n_all else 1.0)
+        if bands is not None:
+            b = np.concatenate([np.asarray(v, np.int64) for v in g["coverage_bands"]])
+            inside = (b >= bands[0]) & (b < bands[1])
+            starts, lengths = starts[inside], lengths[inside]
+        n_all = int(lengths.sum())
+        total += float(g["_area"].sum()) * (union_cells(starts, lengths) / n_all if n_all else 1.0)
     return total

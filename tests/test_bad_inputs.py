@@ -60,10 +60,10 @@ def corpus(tmp_path_factory):
     cases["empty_pcd"] = (bad_tof / "empty.pcd", "no points")
     (bad_tof / "nointensity.pcd").write_text(PCD_HEAD.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=1) + "0 0 1\n")
     cases["pcd_no_intensity"] = (bad_tof / "nointensity.pcd", "no intensity field")
-    # another sensor's 8-bit intensities: every point is under the SR4030-scale filter
+    # another sensor's 8-bit intensities, every point under the SR4030-unit filter: not an
+    # error, the relative rule applies (with a note), so the frame is among the good ones
     dim = render_frame(5)
-    write_pcd(bad_tof / "dim8bit.pcd", dim.xyz, np.minimum(dim.intensity / 40.0, 255.0))
-    cases["pcd_8bit_intensity"] = (bad_tof / "dim8bit.pcd", "set [tof.preprocess] min_intensity")
+    write_pcd(bad_tof.parent / "20260103T000000Z" / "dim8bit.pcd", dim.xyz, np.minimum(dim.intensity / 40.0, 255.0))
     (bad_tof / "garbage.pcd").write_bytes(b"\x89PNG\r\n\x1a\n" + os.urandom(2000))
     cases["pcd_garbage"] = (bad_tof / "garbage.pcd", "PCD header")
     # a frame in a folder whose name is not UTF-8: processed, stored with escapes
@@ -91,7 +91,9 @@ def test_each_bad_input_fails_alone_with_a_clear_message(corpus, tmp_path):
     ok = {r["scene_id"] for r in rows if r["status"] == "ok"}
     for p in good:
         assert f"MER2:{p.stem}" in ok
-    assert s["ok"] == len(good) + 3  # + 2 good TOF frames + the non-UTF-8 one
+    assert s["ok"] == len(good) + 4  # + 2 good TOF frames, the 8-bit one and the non-UTF-8 one
+    (dim,) = query(tmp_path / "cat", "SELECT status, notes FROM scenes WHERE scene_id LIKE '%dim8bit'").to_pylist()
+    assert dim["status"] == "ok" and "other units" in dim["notes"][0]
     weird = [r for r in rows if "caf\\xe9-pit" in r["scene_id"]]
     assert len(weird) == 1 and weird[0]["status"] == "ok"
     # nothing outside the root was read: the passwd pointer was refused before opening

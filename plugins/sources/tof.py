@@ -20,7 +20,10 @@ before Open3D's tensor reader sees the file, so a broken or hostile file gets a 
 
 Scene state (dimension ``point``, in sensor metres): ``xyz``, ``intensity``,
 ``raw_index`` (row-major index into the organized frame); attributes ``width``,
-``height``, ``up`` (the world's up direction in the sensor frame), ``sensor_to_world``.
+``height``, ``up`` (the world's up direction in the sensor frame: from
+``sensor_to_world`` and ``world_up``, else that of a level sensor — -y in the optical
+axes, z forward and y down, or +y when the scene lies at negative z, the OpenGL
+camera's axes), ``sensor_to_world``.
 """
 
 from __future__ import annotations
@@ -250,20 +253,30 @@ def load(scene: Scene) -> xr.Dataset:
 def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: int, height: int) -> xr.Dataset:
     """The scene state of a frame's points (``xyz`` in the file's units)."""
     units = scene.meta.get("units")
+    notes = []
     if units is None:  # no capture.json word on it: a TOF camera measures metres, not thousands of them
         with np.errstate(invalid="ignore"):
             r = np.linalg.norm(xyz, axis=1)
         r = r[np.isfinite(r)]
         units = "mm" if r.size and float(np.median(r)) > MM_IF_MEDIAN_OVER else "m"
+        if units == "mm":
+            notes.append(f"units: millimetres inferred (median range {float(np.median(r)):.4g} > "
+                         f"{MM_IF_MEDIAN_OVER:g}; capture.json has no units)")
     scale = 0.001 if units == "mm" else 1.0
     with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
         xyz = xyz * scale
     valid = np.isfinite(xyz).all(axis=1) & np.isfinite(inten) & (np.abs(xyz) < 1e3).all(axis=1)
     if not valid.any():
         raise InputError(path, "no valid points (all NaN or infinite)")
-    up = np.array([0.0, -1.0, 0.0])  # level sensor: y points down
+    up = np.array([0.0, -1.0, 0.0])  # level sensor, optical axes (PCL, OpenCV): z forward, y down
     s2w = scene.meta.get("sensor_to_world")
     site = {}
+    if s2w is None and float(np.median(xyz[valid, 2])) < 0:
+        # the scene lies at negative z: the OpenGL camera axes (looking along -z, y up),
+        # the optical axes turned half a turn about x
+        up = np.array([0.0, 1.0, 0.0])
+        notes.append("axes: the points lie at negative z, so the OpenGL camera axes (looking along -z, y up) "
+                     "were assumed; capture.json sensor_to_world and world_up make it explicit")
     if s2w is not None:
         m = np.asarray(s2w, float)
         if m.shape != (4, 4) or not np.isfinite(m).all():
@@ -280,9 +293,9 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
             "raw_index": (("point",), idx),
         },
         attrs={"scene_id": scene.scene_id, "source_path": str(path), "width": int(width), "height": int(height),
-               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", "units": units, **site},
+               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", "units": units, "notes": notes, **site},
     )
 
 
-SOURCE = Source(name="tof", version="1.1", scan=scan, load=load,
+SOURCE = Source(name="tof", version="1.2", scan=scan, load=load,
                 doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")

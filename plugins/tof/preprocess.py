@@ -1,7 +1,19 @@
 """``tof/preprocess``: intensity filter, voxel grids and normals (McKinnon & Marshall sec. 3).
 
 Points with intensity under ``min_intensity`` are dropped (stray and mixed returns
-are weak); a ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
+are weak). That threshold is in the paper's sensor's units (the SR4030's amplitude);
+``intensity_rule`` says what happens with a sensor in other units:
+
+* ``absolute``: the paper's filter as it stands, whatever the units;
+* ``relative``: returns weaker than ``relative_min`` x the frame's median return are
+  dropped (a tenth: an order of magnitude under the typical return of the pile);
+* ``auto`` (default): the absolute filter, unless it would drop most of the frame —
+  its median return under ``min_intensity``: the frame is then in other units (8-bit,
+  normalised 0-1, another camera's amplitude) and the relative rule applies, with a
+  note in the ``scenes`` table saying so. The filter removes weak stray returns, not the
+  bulk of a pile.
+
+A ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
 neighbours within ``normal_radius_m`` (Open3D PCA), points with fewer than
 ``min_neighbours`` lose their normal and are dropped, and normals are turned toward
 the viewpoint (the sensor origin); a ``coarse_voxel_m`` grid then averages positions
@@ -15,13 +27,14 @@ Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``cintensity``;
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
 from rockcat.errors import InputError
-from rockcat.plugin import Stage
+from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.neighbours import voxel_grid
 
 
@@ -29,7 +42,11 @@ from rockcat.plugins.tof.neighbours import voxel_grid
 class PreprocessParams:
     """Pre-processing parameters (McKinnon & Marshall defaults)."""
 
-    min_intensity: float = field(default=500.0, metadata={"help": "drop returns weaker than this (sensor units)"})
+    min_intensity: float = field(default=500.0, metadata={"help": "drop returns weaker than this (SR4030 amplitude units)"})
+    intensity_rule: Literal["auto", "absolute", "relative"] = field(
+        default="auto", metadata={"help": "absolute: min_intensity as is; relative: relative_min x the frame's "
+                                          "median; auto: relative only when the median is under min_intensity"})
+    relative_min: float = field(default=0.1, metadata={"help": "relative rule: fraction of the frame's median return"})
     fine_voxel_m: float = field(default=0.01, metadata={"help": "first voxel grid (m)"})
     normal_radius_m: float = field(default=0.1, metadata={"help": "neighbourhood for normals (m)"})
     min_neighbours: int = field(default=5, metadata={"help": "neighbours a point needs for a normal"})
@@ -47,15 +64,32 @@ def normals_toward(points: np.ndarray, radius: float, viewpoint: np.ndarray) -> 
     return np.asarray(pc.normals)
 
 
+def intensity_threshold(intensity: np.ndarray, p: PreprocessParams) -> tuple[float, str | None]:
+    """Return the intensity under which returns are dropped (the frame's units) and,
+    when the relative rule was chosen automatically, a note saying why."""
+    median = float(np.median(intensity)) if intensity.size else 0.0
+    if p.intensity_rule == "absolute" or (p.intensity_rule == "auto" and median >= p.min_intensity):
+        return p.min_intensity, None
+    threshold = p.relative_min * median
+    if p.intensity_rule == "relative":
+        return threshold, None
+    return threshold, (f"intensity: median return {median:.4g} is under the SR4030-unit filter "
+                       f"{p.min_intensity:g}, so the frame is in other units: kept returns >= "
+                       f"{p.relative_min:g} x median = {threshold:.4g}")
+
+
 def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     xyz = state["xyz"].values.astype(np.float64)
-    keep = state["intensity"].values >= p.min_intensity
+    threshold, note = intensity_threshold(state["intensity"].values, p)
+    keep = state["intensity"].values >= threshold
     if keep.sum() < p.min_neighbours:
         top = float(np.nanmax(state["intensity"].values)) if state.sizes.get("point", 0) else float("nan")
         raise InputError(state.attrs.get("source_path", state.attrs.get("scene_id", "?")),
-                         f"fewer than {p.min_neighbours} points at intensity >= {p.min_intensity:g} (brightest "
-                         f"{top:g}); the filter is in the SR4030's units: for another sensor set "
-                         f"[tof.preprocess] min_intensity")
+                         f"fewer than {p.min_neighbours} points at intensity >= {threshold:g} (brightest "
+                         f"{top:g}, intensity_rule {p.intensity_rule}); see [tof.preprocess] min_intensity "
+                         f"and intensity_rule")
+    if note:
+        state = with_note(state, note)
     idx = np.flatnonzero(keep)
     fine, fine_of, (fint,) = voxel_grid(xyz[idx], p.fine_voxel_m, state["intensity"].values[idx].astype(np.float64))
     # at least min_neighbours within the radius (the point itself included, as in Open3D's
@@ -80,5 +114,5 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m)
 
 
-STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.0", params=PreprocessParams, run=run,
-              doc="intensity filter, 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor), 3 cm voxels")
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.1", params=PreprocessParams, run=run,
+              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor), 3 cm voxels")

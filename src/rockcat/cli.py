@@ -144,7 +144,7 @@ def cmd_synth(args) -> int:
 
     t0 = time.perf_counter()
     given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "noise_scale": args.tof_noise_scale,
-             "distance": args.tof_distance}
+             "distance": args.tof_distance, "intensity_units": args.tof_intensity}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
                 **{k: v for k, v in given.items() if v is not None})
     dt = time.perf_counter() - t0
@@ -221,7 +221,8 @@ def cmd_eval(args) -> int:
 def cmd_sfd(args) -> int:
     from rockcat.catalog.sfd import from_catalog, plot
 
-    sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max, dedupe=not args.no_dedupe)
+    sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max, dedupe=not args.no_dedupe,
+                       min_range_m=args.min_range, max_range_m=args.max_range)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     sfd.table().to_csv(out.with_suffix(".csv"), index=False)
@@ -229,12 +230,19 @@ def cmd_sfd(args) -> int:
     k = f"{sfd.k:.4f}" if sfd.k else "n/a (fewer than 5 rocks in range)"
     print(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m^2; Golombek-Rapp k = {k} "
           f"(fit over {sfd.d_min:g}-{sfd.d_max:g} m) -> {out.with_suffix('.csv')}, {out.with_suffix('.png')}")
+    if sfd.range_window_m:
+        lo, hi = sfd.range_window_m
+        window = f"{lo:g}-{hi:g} m" if hi is not None else f"beyond {lo:g} m"
+        print(f"range window {window} from the camera: rocks and imaged area both"
+              + (f"; {sfd.no_range_bands} scenes left out, catalogued without area by range "
+                 "(reprocess them with --force)" if sfd.no_range_bands else ""))
     if not args.no_dedupe:
         print(f"overlaps counted once: {sfd.duplicates} repeat observations of a rock left out; "
               f"area {sfd.area_m2:.1f} of {sfd.summed_area_m2:.1f} m^2 summed over the scenes")
     if args.where and not sfd.area_filtered:
         print("note: the condition names rock columns, so the area is that of every ok scene "
-              "(a condition on scene columns such as sol or site selects the area's scenes too)")
+              "(a condition on scene columns such as sol or site selects the area's scenes too; "
+              "for range use --min-range / --max-range, which limit the area as well)")
     return 0
 
 
@@ -287,6 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="TOF range noise x the SR4030-like model (default 1)")
     s.add_argument("--tof-distance", type=_span, default=None, metavar="LO,HI",
                    help="TOF sensor distance from the heap's axis, drawn per frame (m; default 3.2,5.0)")
+    s.add_argument("--tof-intensity", choices=["sr4030", "8bit", "unit"], default=None,
+                   help="units of the TOF frames' intensity: SR4030-like amplitude (default), 8-bit (/ 40, "
+                        "clipped at 255) or normalised (/ 10^5)")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")
@@ -323,6 +334,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="sfd", help="output prefix (writes PREFIX.csv and PREFIX.png)")
     s.add_argument("--no-dedupe", action="store_true",
                    help="count every observation and sum the scenes' areas, overlaps included")
+    s.add_argument("--min-range", type=float, default=0.0, metavar="M",
+                   help="only rocks and ground at least M m from the camera (whole metres)")
+    s.add_argument("--max-range", type=float, metavar="M",
+                   help="only rocks and ground under M m from the camera (whole metres), e.g. the near field "
+                        "where the catalogue is complete")
     s.set_defaults(func=cmd_sfd)
 
     s = sub.add_parser("compact", help="merge small catalogue files (no row lost or duplicated)")

@@ -40,6 +40,18 @@ PIPELINES: dict[str, tuple[str, ...]] = {
 KIND_PIPELINE: dict[str, str] = {"rover": "rover", "image": "rover", "tof": "tof"}
 
 
+def with_note(state: xr.Dataset, text: str) -> xr.Dataset:
+    """Return ``state`` with ``text`` added to its notes: what a source or stage inferred
+    or decided about this input that a user should know (a unit guessed, a rule swapped
+    for one that fits the data). The notes end up in the ``scenes`` table's ``notes``."""
+    return state.assign_attrs(notes=[*notes_of(state), text])
+
+
+def notes_of(state: xr.Dataset) -> list[str]:
+    """Return the notes left on ``state`` (see :func:`with_note`), oldest first."""
+    return list(state.attrs.get("notes", ()))
+
+
 @dataclass(frozen=True)
 class Stage:
     """A stage plugin. ``slot`` is ``"<pipeline>/<slot>"``, e.g. ``"rover/segment"``."""

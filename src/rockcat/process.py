@@ -15,9 +15,10 @@ from typing import Any
 import pyarrow as pa
 import xarray as xr
 
+from rockcat.catalog.coverage import GroundCoverage
 from rockcat.config import PipelineConfig
 from rockcat.errors import InputError, RockcatError
-from rockcat.plugin import KIND_PIPELINE, sources
+from rockcat.plugin import KIND_PIPELINE, notes_of, sources
 from rockcat.scene import Scene, safe_text
 
 #: Errors worth a retry: the file system or network hiccupped, not the data.
@@ -36,9 +37,9 @@ class SceneOutcome:
     error_stage: str | None = None
     timings: dict[str, float] = field(default_factory=dict)
     image_only: bool | None = None
-    imaged_area_m2: float | None = None
     site_frame: str | None = None
-    coverage_cells: Any = None  # sorted int64 site-frame cell keys (rockcat.catalog.coverage) or None
+    coverage: GroundCoverage = field(default_factory=GroundCoverage)
+    notes: list[str] = field(default_factory=list)
     processed_at: datetime = field(default_factory=lambda: datetime.now(timezone.utc))
     traceback: str | None = None
     artifacts: dict[str, bytes] = field(default_factory=dict)  # e.g. the labelled cloud (PLY)
@@ -95,10 +96,9 @@ def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: in
 
                 artifacts["cloud.ply"] = labelled_ply(state)
             image_only = "xyz" not in state if scene.kind != "tof" else None
-            area, cells = ground_coverage(state, config)
             return SceneOutcome(scene, "ok", table, timings=timings, image_only=image_only,
-                                imaged_area_m2=area, site_frame=state.attrs.get("site_frame"),
-                                coverage_cells=cells, artifacts=artifacts)
+                                site_frame=state.attrs.get("site_frame"), coverage=ground_coverage(state, config),
+                                notes=notes_of(state), artifacts=artifacts)
         except TRANSIENT:
             if attempt < retries:
                 time.sleep(0.5 * (attempt + 1))
@@ -133,11 +133,13 @@ def _meta_text(scene: Scene, key: str) -> str | None:
 
 def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | None) -> dict[str, Any]:
     """Return the ``scenes`` record of an outcome (``SCENES_SCHEMA``)."""
-    from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_runs
+    from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_runs, run_bands
     from rockcat.catalog.rows import parse_time
 
     s = outcome.scene
-    runs = cell_runs(outcome.coverage_cells) if outcome.coverage_cells is not None else None
+    cov = outcome.coverage
+    runs = cell_runs(cov.cells, cov.cell_bands) if cov.cells is not None else None
+    bands = run_bands(cov.cells, cov.cell_bands, runs[0]) if runs is not None and cov.cell_bands is not None else None
     pipeline = KIND_PIPELINE[s.kind]
     return {
         "scene_id": safe_text(s.scene_id),
@@ -161,11 +163,14 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "error_stage": outcome.error_stage,
         "image_only": outcome.image_only,
         "n_rocks": outcome.n_rocks,
-        "imaged_area_m2": outcome.imaged_area_m2,
+        "notes": [safe_text(n) for n in outcome.notes] or None,
+        "imaged_area_m2": cov.area_m2,
+        "area_by_range_m2": cov.area_by_range_m2.tolist() if cov.area_by_range_m2 is not None else None,
         "site_frame": outcome.site_frame,
         "coverage_cell_m": COVERAGE_CELL_M if runs is not None else None,
         "coverage_starts": runs[0].tolist() if runs is not None else None,
         "coverage_lengths": runs[1].tolist() if runs is not None else None,
+        "coverage_bands": bands.tolist() if bands is not None else None,
         "timings": list(outcome.timings.items()),
         "seconds": outcome.timings.get("total"),
         "run_id": live_run_id,

@@ -36,10 +36,21 @@ def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "bi
             f.write(data.tobytes())
 
 
+#: Intensity units a synthetic frame can be written in: the SR4030-like amplitude, or
+#: the same returns as another sensor or tool would store them.
+INTENSITY_UNITS = {
+    "sr4030": lambda i: i,
+    "8bit": lambda i: np.minimum(np.round(i / 40.0), 255.0),
+    "unit": lambda i: i / 1.0e5,
+}
+
+
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-              noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M) -> dict:
+              noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M,
+              intensity_units: str = "sr4030") -> dict:
     """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth, on a
-    sensor of ``pixels`` (width, height) with ``noise_scale`` x the SR4030-like range noise."""
+    sensor of ``pixels`` (width, height) with ``noise_scale`` x the SR4030-like range noise,
+    its intensity in ``intensity_units`` (``INTENSITY_UNITS``)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(50_000 + seed)
     frame = render_frame(seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
@@ -49,9 +60,10 @@ def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, 
     stamp = when.strftime("%Y%m%dT%H%M%SZ")
     cap = out / "archive" / "tof" / site / stamp
     name = "frame_0000.pcd"
-    write_pcd(cap / name, frame.xyz, frame.intensity, fmt="ascii" if seed % 4 == 3 else "binary")
+    write_pcd(cap / name, frame.xyz, INTENSITY_UNITS[intensity_units](frame.intensity),
+              fmt="ascii" if seed % 4 == 3 else "binary")
     (cap / "capture.json").write_text(json.dumps({
-        "model": "SR4030", "units": "m", "site": site, "captured_at": when.isoformat(),
+        "model": "SR4030" if intensity_units == "sr4030" else f"TOF ({intensity_units} intensity)", "units": "m", "site": site, "captured_at": when.isoformat(),
         "width": width, "height": height, "fov_deg": [43.6, 34.6],
         "sensor_to_world": frame.sensor_to_world.tolist(), "world_up": [0.0, 0.0, -1.0],
         "frames": [name],
