@@ -58,12 +58,24 @@ def corpus(tmp_path_factory):
     bad_tof.mkdir(parents=True)
     (bad_tof / "empty.pcd").write_text(PCD_HEAD.format(f="x y z intensity", s="4 4 4 4", t="F F F F", c="1 1 1 1", w=0))
     cases["empty_pcd"] = (bad_tof / "empty.pcd", "no points")
-    (bad_tof / "nointensity.pcd").write_text(PCD_HEAD.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=1) + "0 0 1\n")
-    cases["pcd_no_intensity"] = (bad_tof / "nointensity.pcd", "no intensity field")
+    (bad_tof / "onepoint.pcd").write_text(PCD_HEAD.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=1) + "0 0 1\n")
+    cases["pcd_one_point"] = (bad_tof / "onepoint.pcd", "fewer than 5 points")
+    # capture.json names an intensity field the frames lack
+    named = root / "tof" / "named-site" / "20260105T000000Z"
+    f = render_frame(6)
+    write_pcd(named / "frame_0000.pcd", f.xyz, f.intensity)
+    (named / "capture.json").write_text('{"intensity_field": "amp"}')
+    cases["pcd_named_field_missing"] = (named / "frame_0000.pcd", "no field 'amp' (capture.json intensity_field)")
     # another sensor's 8-bit intensities, every point under the SR4030-unit filter: not an
     # error, the relative rule applies (with a note), so the frame is among the good ones
     dim = render_frame(5)
     write_pcd(bad_tof.parent / "20260103T000000Z" / "dim8bit.pcd", dim.xyz, np.minimum(dim.intensity / 40.0, 255.0))
+    # an x y z export without intensity: runs without the intensity filter, with a note
+    bare = bad_tof.parent / "20260104T000000Z" / "xyzonly.pcd"
+    bare.parent.mkdir(parents=True)
+    bare.write_text(PCD_HEAD.format(f="x y z", s="4 4 4", t="F F F", c="1 1 1", w=int(np.isfinite(dim.xyz).all(-1).sum()))
+                    + "".join(f"{x:.5f} {y:.5f} {z:.5f}\n" for x, y, z in dim.xyz.reshape(-1, 3)
+                              if np.isfinite([x, y, z]).all()))
     (bad_tof / "garbage.pcd").write_bytes(b"\x89PNG\r\n\x1a\n" + os.urandom(2000))
     cases["pcd_garbage"] = (bad_tof / "garbage.pcd", "PCD header")
     # a frame in a folder whose name is not UTF-8: processed, stored with escapes
@@ -91,9 +103,11 @@ def test_each_bad_input_fails_alone_with_a_clear_message(corpus, tmp_path):
     ok = {r["scene_id"] for r in rows if r["status"] == "ok"}
     for p in good:
         assert f"MER2:{p.stem}" in ok
-    assert s["ok"] == len(good) + 4  # + 2 good TOF frames, the 8-bit one and the non-UTF-8 one
+    assert s["ok"] == len(good) + 5  # + 2 good TOF frames, the 8-bit, x y z only and non-UTF-8 ones
     (dim,) = query(tmp_path / "cat", "SELECT status, notes FROM scenes WHERE scene_id LIKE '%dim8bit'").to_pylist()
     assert dim["status"] == "ok" and "other units" in dim["notes"][0]
+    (bare,) = query(tmp_path / "cat", "SELECT status, notes, n_rocks FROM scenes WHERE scene_id LIKE '%xyzonly'").to_pylist()
+    assert bare["status"] == "ok" and "no intensity field" in bare["notes"][0] and bare["n_rocks"] > 0
     weird = [r for r in rows if "caf\\xe9-pit" in r["scene_id"]]
     assert len(weird) == 1 and weird[0]["status"] == "ok"
     # nothing outside the root was read: the passwd pointer was refused before opening

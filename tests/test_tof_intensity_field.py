@@ -1,5 +1,6 @@
 """A frame's intensity is found under the names other tools give it, or the one
-capture.json names; without one the frame is refused with its fields listed."""
+capture.json names (a named field that is absent is refused with the frame's fields
+listed); a frame with none loads without intensity and says so."""
 
 import json
 
@@ -75,8 +76,12 @@ def test_a_named_field_that_is_absent_is_refused_naming_file_and_fields(tmp_path
     assert "frame.ply" in str(e.value)
 
 
-def test_a_frame_without_any_intensity_lists_its_fields(tmp_path):
+@pytest.mark.parametrize("suffix", ["ply", "pcd"])
+def test_a_frame_without_any_intensity_loads_without_it_and_says_so(tmp_path, suffix):
     xyz, inten = _points()
-    _write(tmp_path / "s" / "c" / "frame.ply", xyz, {"range_mm": inten})
-    with pytest.raises(InputError, match="no intensity field.*fields: .*range_mm"):
-        tof.load(_scene(tmp_path))
+    _write(tmp_path / "s" / "c" / f"frame.{suffix}", xyz, {"range_mm": inten})
+    state = tof.load(_scene(tmp_path))
+    assert state.attrs["intensity_missing"] and np.isnan(state["intensity"].values).all()
+    assert state.sizes["point"] == len(xyz)
+    (note,) = state.attrs["notes"]
+    assert "no intensity field" in note and "without the intensity filter" in note and "intensity_field" in note

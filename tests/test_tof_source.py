@@ -61,8 +61,8 @@ def test_capture_json_gives_pose_and_site(tmp_path, frame):
 
 
 @pytest.mark.parametrize("header,problem", [
-    ("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 1\n",
-     "no intensity field"),
+    ("VERSION 0.7\nFIELDS x y intensity\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 1\n",
+     "no x y z fields"),
     ("VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n",
      "no points"),
     ("garbage \x01\x02 header\n", "unknown line"),

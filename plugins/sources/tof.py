@@ -12,7 +12,9 @@ directory one scene instead.
 The intensity is the field ``intensity`` or, failing that, the first of
 ``INTENSITY_FIELDS`` the frame has (any letter case: CloudCompare writes
 ``scalar_Intensity``, many TOF SDKs ``amplitude``); ``capture.json``'s
-``intensity_field`` names another.
+``intensity_field`` names another (and is then required). A frame with none (an
+``x y z`` export) is loaded with NaN intensity, attribute ``intensity_missing``, and a
+note: it runs without the intensity filter.
 
 PCD headers are parsed and checked here (fields, sizes, counts, data kind, file size)
 before Open3D's tensor reader sees the file, so a broken or hostile file gets a clear
@@ -52,18 +54,20 @@ INTENSITY_FIELDS = ("intensity", "scalar_intensity", "amplitude", "scalar_amplit
 _HEADER_KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 
 
-def intensity_field(path: Path, fields: Iterable[str], wanted: str | None = None) -> str:
+def intensity_field(path: Path, fields: Iterable[str], wanted: str | None = None) -> str | None:
     """Return the name of the frame's intensity among its ``fields``: ``wanted`` (from
-    capture.json) or the first of ``INTENSITY_FIELDS`` present, compared without case.
-    Raises :class:`InputError` naming the fields when there is none."""
+    capture.json) or the first of ``INTENSITY_FIELDS`` present, compared without case;
+    None when the frame has none of those. Raises :class:`InputError` naming the
+    fields when ``wanted`` is missing."""
     fields = list(fields)
     by_lower = {f.lower(): f for f in fields}
     for name in ([wanted] if wanted else INTENSITY_FIELDS):
         if name.lower() in by_lower:
             return by_lower[name.lower()]
-    what = f"no field {wanted!r} (capture.json intensity_field)" if wanted else \
-        f"no intensity field ({' / '.join(INTENSITY_FIELDS)})"
-    raise InputError(path, f"frame has {what}; fields: {' '.join(fields)}; the method filters on intensity")
+    if wanted:
+        raise InputError(path, f"frame has no field {wanted!r} (capture.json intensity_field); "
+                               f"fields: {' '.join(fields)}")
+    return None
 
 
 def read_pcd_header(path: Path, wanted_intensity: str | None = None) -> dict:
@@ -138,8 +142,9 @@ def read_pcd_header(path: Path, wanted_intensity: str | None = None) -> dict:
     return out
 
 
-def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """Return xyz (n, 3; the file's units), intensity (n,), width, height of a frame."""
+def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.ndarray, np.ndarray | None, int, int]:
+    """Return xyz (n, 3; the file's units), intensity (n,; None when the frame has no
+    intensity field), width, height of a frame."""
     import open3d as o3d
 
     if path.suffix.lower() == ".pcd":
@@ -155,7 +160,7 @@ def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.nd
         raise InputError(path, "point cloud has no points")
     name = intensity_field(path, [k for k in pc.point if k != "positions"], wanted_intensity)
     xyz = pc.point.positions.numpy().astype(np.float32).reshape(-1, 3)
-    inten = pc.point[name].numpy().astype(np.float32).reshape(-1)
+    inten = pc.point[name].numpy().astype(np.float32).reshape(-1) if name else None
     if n is not None and xyz.shape[0] != n:
         raise InputError(path, f"PCD data holds {xyz.shape[0]} points, header says {n}")
     if width is None:
@@ -250,12 +255,19 @@ def load(scene: Scene) -> xr.Dataset:
     return _state(scene, path, xyz, inten, width, height)
 
 
-def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: int, height: int) -> xr.Dataset:
-    """The scene state of a frame's points (``xyz`` in the file's units)."""
+def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, width: int,
+           height: int) -> xr.Dataset:
+    """The scene state of a frame's points (``xyz`` in the file's units; ``inten`` None
+    for a frame without intensity: NaN in the state, attribute ``intensity_missing``)."""
     units = scene.meta.get("units")
     notes = []
+    missing = inten is None
+    if missing:
+        inten = np.full(len(xyz), np.nan, np.float32)
+        notes.append(f"intensity: the frame has no intensity field ({' / '.join(INTENSITY_FIELDS)}), so it runs "
+                     "without the intensity filter (capture.json intensity_field names a field of another name)")
     if units is None:  # no capture.json word on it: a TOF camera measures metres, not thousands of them
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
             r = np.linalg.norm(xyz, axis=1)
         r = r[np.isfinite(r)]
         units = "mm" if r.size and float(np.median(r)) > MM_IF_MEDIAN_OVER else "m"
@@ -265,7 +277,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
     scale = 0.001 if units == "mm" else 1.0
     with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
         xyz = xyz * scale
-    valid = np.isfinite(xyz).all(axis=1) & np.isfinite(inten) & (np.abs(xyz) < 1e3).all(axis=1)
+    valid = np.isfinite(xyz).all(axis=1) & (np.isfinite(inten) | missing) & (np.abs(xyz) < 1e3).all(axis=1)
     if not valid.any():
         raise InputError(path, "no valid points (all NaN or infinite)")
     up = np.array([0.0, -1.0, 0.0])  # level sensor, optical axes (PCL, OpenCV): z forward, y down
@@ -293,7 +305,8 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray, width: 
             "raw_index": (("point",), idx),
         },
         attrs={"scene_id": scene.scene_id, "source_path": str(path), "width": int(width), "height": int(height),
-               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", "units": units, "notes": notes, **site},
+               "up": json.dumps(up.tolist()), "frame": "SENSOR_FRAME", "units": units, "notes": notes,
+               **({"intensity_missing": 1} if missing else {}), **site},
     )
 
 

@@ -43,8 +43,12 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
 
 
 def merge_frames(frames: list[tuple[np.ndarray, np.ndarray, int, int]]) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """Merge frames (xyz (n, 3), intensity (n,), width, height); see the module docstring.
-    Returns the merged (xyz, intensity, width, height)."""
+    """Merge frames (xyz (n, 3), intensity (n,) or None, width, height); see the module
+    docstring. Returns the merged (xyz, intensity — None when a frame has none —, width,
+    height)."""
+    if any(f[1] is None for f in frames):  # a frame without intensity: the capture has none
+        merged = merge_frames([(f[0], np.zeros(len(f[0]), np.float32), f[2], f[3]) for f in frames])
+        return merged[0], None, merged[2], merged[3]
     sizes = {(w, h) for _, _, w, h in frames}
     if len(frames) > 1 and len(sizes) == 1 and next(iter(sizes))[1] > 1:
         xyz = np.stack([f[0] for f in frames])  # (frames, n, 3)
@@ -79,5 +83,5 @@ def load(scene: Scene) -> xr.Dataset:
     return state.assign_attrs(frames_merged=n)
 
 
-SOURCE = Source(name="tof-capture", version="1.2", scan=scan, load=load, enabled_by_default=False,
+SOURCE = Source(name="tof-capture", version="1.3", scan=scan, load=load, enabled_by_default=False,
                 doc="TOF capture directories, all frames of a capture merged into one scene (per-pixel median)")

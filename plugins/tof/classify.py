@@ -48,7 +48,7 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
-from rockcat.plugin import Stage
+from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.shape import principal_dims
 
 
@@ -108,7 +108,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     n = state.sizes["coarse"]
     sizes = list(state["size"].values)
     refl = None
-    if p.intensity_test:
+    if p.intensity_test and state.attrs.get("intensity_missing"):
+        state = with_note(state, "intensity test: skipped, the frame has no intensity")
+    elif p.intensity_test:
         refl = reflectivity(state["cxyz"].values.astype(float), state["cnormal"].values.astype(float),
                             state["cintensity"].values.astype(float))
         pile_refl = float(np.median(refl))
@@ -154,5 +156,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.4", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.5", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")

@@ -13,6 +13,8 @@ are weak). That threshold is in the paper's sensor's units (the SR4030's amplitu
   note in the ``scenes`` table saying so. The filter removes weak stray returns, not the
   bulk of a pile.
 
+A frame without intensity (the source's ``intensity_missing``) keeps every return.
+
 A ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
 neighbours within ``normal_radius_m`` (Open3D PCA), points with fewer than
 ``min_neighbours`` lose their normal and are dropped, and normals are turned toward
@@ -80,8 +82,15 @@ def intensity_threshold(intensity: np.ndarray, p: PreprocessParams) -> tuple[flo
 
 def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     xyz = state["xyz"].values.astype(np.float64)
-    threshold, note = intensity_threshold(state["intensity"].values, p)
-    keep = state["intensity"].values >= threshold
+    if state.attrs.get("intensity_missing"):  # the source's note says so
+        threshold, note = -np.inf, None
+        keep = np.ones(len(xyz), bool)
+    else:
+        threshold, note = intensity_threshold(state["intensity"].values, p)
+        keep = state["intensity"].values >= threshold
+    if keep.sum() < p.min_neighbours and state.attrs.get("intensity_missing"):
+        raise InputError(state.attrs.get("source_path", state.attrs.get("scene_id", "?")),
+                         f"fewer than {p.min_neighbours} points")
     if keep.sum() < p.min_neighbours:
         top = float(np.nanmax(state["intensity"].values)) if state.sizes.get("point", 0) else float("nan")
         raise InputError(state.attrs.get("source_path", state.attrs.get("scene_id", "?")),

@@ -295,9 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="TOF range noise x the SR4030-like model (default 1)")
     s.add_argument("--tof-distance", type=_span, default=None, metavar="LO,HI",
                    help="TOF sensor distance from the heap's axis, drawn per frame (m; default 3.2,5.0)")
-    s.add_argument("--tof-intensity", choices=["sr4030", "8bit", "unit"], default=None,
+    s.add_argument("--tof-intensity", choices=["sr4030", "8bit", "unit", "none"], default=None,
                    help="units of the TOF frames' intensity: SR4030-like amplitude (default), 8-bit (/ 40, "
-                        "clipped at 255) or normalised (/ 10^5)")
+                        "clipped at 255), normalised (/ 10^5), or none (x y z frames)")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")

@@ -14,16 +14,21 @@ from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, render_frame
 SITES = ("north-pit", "bench-3", "stope-12")
 
 
-def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray, fmt: str = "binary",
+def write_pcd(path: Path, xyz: np.ndarray, intensity: np.ndarray | None, fmt: str = "binary",
               viewpoint: tuple[float, ...] = (0, 0, 0, 1, 0, 0, 0)) -> None:
-    """Write an organized PCD (``x y z intensity`` float32, WIDTH x HEIGHT) in ``ascii``
-    or ``binary``; NaN marks pixels without a return, as organized PCDs do. ``viewpoint``:
-    the sensor pose in the points' frame (tx ty tz qw qx qy qz, PCL's VIEWPOINT)."""
+    """Write an organized PCD (``x y z intensity`` float32, or ``x y z`` when
+    ``intensity`` is None; WIDTH x HEIGHT) in ``ascii`` or ``binary``; NaN marks pixels
+    without a return, as organized PCDs do. ``viewpoint``: the sensor pose in the points'
+    frame (tx ty tz qw qx qy qz, PCL's VIEWPOINT)."""
     h, w = xyz.shape[:2]
-    data = np.concatenate([xyz.reshape(-1, 3), intensity.reshape(-1, 1)], axis=1).astype("<f4")
+    cols = [xyz.reshape(-1, 3)] + ([intensity.reshape(-1, 1)] if intensity is not None else [])
+    data = np.concatenate(cols, axis=1).astype("<f4")
+    k = data.shape[1]
+    names = "x y z intensity" if k == 4 else "x y z"
     header = (
         "# .PCD v0.7 - Point Cloud Data file format\n"
-        "VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+        f"VERSION 0.7\nFIELDS {names}\nSIZE {' '.join(['4'] * k)}\n"
+        f"TYPE {' '.join(['F'] * k)}\nCOUNT {' '.join(['1'] * k)}\n"
         f"WIDTH {w}\nHEIGHT {h}\nVIEWPOINT {' '.join(f'{v:.9g}' for v in viewpoint)}\nPOINTS {w * h}\nDATA {fmt}\n"
     )
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -42,6 +47,7 @@ INTENSITY_UNITS = {
     "sr4030": lambda i: i,
     "8bit": lambda i: np.minimum(np.round(i / 40.0), 255.0),
     "unit": lambda i: i / 1.0e5,
+    "none": lambda i: None,  # an x y z export
 }
 
 
