@@ -105,9 +105,9 @@ def test_each_bad_input_fails_alone_with_a_clear_message(corpus, tmp_path):
         assert f"MER2:{p.stem}" in ok
     assert s["ok"] == len(good) + 5  # + 2 good TOF frames, the 8-bit, x y z only and non-UTF-8 ones
     (dim,) = query(tmp_path / "cat", "SELECT status, notes FROM scenes WHERE scene_id LIKE '%dim8bit'").to_pylist()
-    assert dim["status"] == "ok" and "other units" in dim["notes"][0]
+    assert dim["status"] == "ok" and any("other units" in n for n in dim["notes"])
     (bare,) = query(tmp_path / "cat", "SELECT status, notes, n_rocks FROM scenes WHERE scene_id LIKE '%xyzonly'").to_pylist()
-    assert bare["status"] == "ok" and "no intensity field" in bare["notes"][0] and bare["n_rocks"] > 0
+    assert bare["status"] == "ok" and any("no intensity field" in n for n in bare["notes"]) and bare["n_rocks"] > 0
     weird = [r for r in rows if "caf\\xe9-pit" in r["scene_id"]]
     assert len(weird) == 1 and weird[0]["status"] == "ok"
     # nothing outside the root was read: the passwd pointer was refused before opening

@@ -1,5 +1,5 @@
 """A TOF frame in the OpenGL camera axes (looking along -z, y up) and without a
-capture.json: the source takes up as +y, says so in the notes, and the pipeline finds
+capture.json: the source turns its up toward +y, says so in the notes, and the pipeline finds
 the boulders it finds in the same frame in the optical axes (z forward, y down)."""
 
 import json
@@ -27,8 +27,10 @@ def test_negative_z_means_y_up(tmp_path):
     write_pcd(tmp_path / "cv" / "pit" / "20260101T000000Z" / "f.pcd", frame.xyz, frame.intensity)
     write_pcd(tmp_path / "gl" / "pit" / "20260101T000000Z" / "f.pcd", frame.xyz @ HALF_TURN_ABOUT_X, frame.intensity)
     cv, gl = tof.load(_scene(tmp_path / "cv")), tof.load(_scene(tmp_path / "gl"))
-    assert np.allclose(json.loads(cv.attrs["up"]), [0, -1, 0]) and not cv.attrs["notes"]
-    assert np.allclose(json.loads(gl.attrs["up"]), [0, 1, 0])
+    up_cv, up_gl = np.asarray(json.loads(cv.attrs["up"])), np.asarray(json.loads(gl.attrs["up"]))
+    assert up_cv[1] < -0.7 and up_gl[1] > 0.7  # near -y, near +y (tests/test_tof_up.py: how near)
+    assert np.allclose(up_gl, HALF_TURN_ABOUT_X @ up_cv, atol=1e-6)
+    assert not any("OpenGL" in n for n in cv.attrs["notes"])
     assert "OpenGL" in gl.attrs["notes"][0]
 
 

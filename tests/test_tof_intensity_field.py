@@ -83,5 +83,5 @@ def test_a_frame_without_any_intensity_loads_without_it_and_says_so(tmp_path, su
     state = tof.load(_scene(tmp_path))
     assert state.attrs["intensity_missing"] and np.isnan(state["intensity"].values).all()
     assert state.sizes["point"] == len(xyz)
-    (note,) = state.attrs["notes"]
+    (note,) = [n for n in state.attrs["notes"] if n.startswith("intensity:")]
     assert "no intensity field" in note and "without the intensity filter" in note and "intensity_field" in note

@@ -48,6 +48,10 @@ MAX_POINTS = 20_000_000
 #: Without ``units`` in capture.json, a frame whose points lie a median of more than this
 #: many units from the sensor is in millimetres (TOF cameras measure up to tens of metres).
 MM_IF_MEDIAN_OVER = 100.0
+#: Without a pose, up is the normal of the frame's least-squares plane (the pile's mean
+#: surface) when it lies within this angle of a level sensor's up (deg); a level sensor
+#: is assumed otherwise.
+PLANE_UP_MAX_DEG = 45.0
 #: Names a frame's intensity goes by, in order of preference (compared without case).
 INTENSITY_FIELDS = ("intensity", "scalar_intensity", "amplitude", "scalar_amplitude", "reflectivity",
                     "reflectance", "signal")
@@ -255,6 +259,26 @@ def load(scene: Scene) -> xr.Dataset:
     return _state(scene, path, xyz, inten, width, height)
 
 
+def plane_normal(points: np.ndarray, toward: np.ndarray, sample: int = 20_000) -> np.ndarray:
+    """Return the unit normal, on the side of ``toward``, of the least-squares plane of
+    ``points`` (n, 3; m), refitted once without the points more than 3 robust standard
+    deviations off the first plane (stray returns); at most ``sample`` points are used,
+    evenly spaced. Fewer than 3 points give ``toward`` itself."""
+    def fit(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c = p.mean(axis=0)
+        return c, np.linalg.svd(p - c, full_matrices=False)[2][2]
+
+    p = points[:: max(1, len(points) // sample)]
+    if len(p) < 3:  # no plane: the side asked for
+        return toward / np.linalg.norm(toward)
+    c, n = fit(p)
+    r = np.abs((p - c) @ n)
+    keep = r <= 3 * 1.4826 * max(float(np.median(r)), 1e-9)
+    if keep.sum() >= 3:
+        c, n = fit(p[keep])
+    return n if n @ toward >= 0 else -n
+
+
 def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, width: int,
            height: int) -> xr.Dataset:
     """The scene state of a frame's points (``xyz`` in the file's units; ``inten`` None
@@ -289,6 +313,16 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
         up = np.array([0.0, 1.0, 0.0])
         notes.append("axes: the points lie at negative z, so the OpenGL camera axes (looking along -z, y up) "
                      "were assumed; capture.json sensor_to_world and world_up make it explicit")
+    if s2w is None:
+        normal = plane_normal(xyz[valid].astype(np.float64), up)
+        off = float(np.degrees(np.arccos(np.clip(normal @ up, -1.0, 1.0))))
+        if off <= PLANE_UP_MAX_DEG:
+            up = normal
+            notes.append(f"up: no pose in capture.json, so up is the normal of the frame's least-squares plane "
+                         f"(the pile's mean surface), {off:.1f} deg from a level sensor's")
+        else:
+            notes.append(f"up: no pose in capture.json and the frame's least-squares plane is {off:.1f} deg "
+                         f"from a level sensor's up, so a level sensor is assumed")
     if s2w is not None:
         m = np.asarray(s2w, float)
         if m.shape != (4, 4) or not np.isfinite(m).all():
@@ -310,5 +344,5 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     )
 
 
-SOURCE = Source(name="tof", version="1.2", scan=scan, load=load,
+SOURCE = Source(name="tof", version="1.3", scan=scan, load=load,
                 doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")
