@@ -41,11 +41,24 @@ PRODUCT_RE = re.compile(
 )
 IMAGE_TYPES = ("FFL",)
 XYZ_TYPE = "XYL"
-SAMPLE_DTYPES = {
-    ("MSB_INTEGER", 16): ">i2", ("MSB_UNSIGNED_INTEGER", 16): ">u2", ("LSB_INTEGER", 16): "<i2",
-    ("LSB_UNSIGNED_INTEGER", 16): "<u2", ("UNSIGNED_INTEGER", 8): "u1", ("MSB_UNSIGNED_INTEGER", 8): "u1",
-    ("IEEE_REAL", 32): ">f4", ("PC_REAL", 32): "<f4", ("MSB_INTEGER", 32): ">i4",
-}
+def _sample_dtypes() -> dict[tuple[str, int], str]:
+    """Return the numpy dtype of each PDS3 (SAMPLE_TYPE, SAMPLE_BITS), every alias of the
+    PDS3 Standards (appendix C) included: MSB / SUN / MAC / plain names are big-endian,
+    LSB / PC / VAX little-endian; 8, 16 and 32-bit integers, 32 and 64-bit IEEE reals."""
+    out: dict[tuple[str, int], str] = {}
+    for order, names in ((">", ("MSB", "SUN", "MAC", "")), ("<", ("LSB", "PC", "VAX"))):
+        for name in names:
+            pre = f"{name}_" if name else ""
+            for bits in (8, 16, 32):
+                out[(f"{pre}UNSIGNED_INTEGER", bits)] = f"{order}u{bits // 8}"
+                out[(f"{pre}INTEGER", bits)] = f"{order}i{bits // 8}"
+    for name in ("IEEE_REAL", "FLOAT", "REAL", "SUN_REAL", "MAC_REAL"):
+        out.update({(name, 32): ">f4", (name, 64): ">f8"})
+    out.update({("PC_REAL", 32): "<f4", ("PC_REAL", 64): "<f8"})
+    return out
+
+
+SAMPLE_DTYPES = _sample_dtypes()
 MAX_PIXELS = 64 * 1024 * 1024  # refuse labels that claim more (a broken or hostile label)
 
 
