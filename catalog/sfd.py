@@ -137,27 +137,92 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     without area by range (before schema 4) are then left out (``no_range_bands``).
     With ``dedupe`` (the default) a rock seen in several scenes of one site counts once
     and overlapping ground once (``rockcat.catalog.unique``)."""
-    import duckdb
-
     from rockcat.catalog.coverage import RANGE_BAND_M
-    from rockcat.catalog.query import check_read_only, connect
     from rockcat.catalog.unique import MatchParams, claims, union_area
     from rockcat.errors import RockcatError
 
-    bands = _range_bands(min_range_m, max_range_m, RANGE_BAND_M)
+    window = _Window.of(min_range_m, max_range_m, RANGE_BAND_M)
+    rocks, scenes, filtered, unbanded = _read(catalog, where, dedupe, window)
+    summed = window.area(scenes)
+    if not summed:
+        within = f" within {window.text} of the camera" if window.bands else ""
+        raise RockcatError(f"{catalog}: no scene with an imaged area{within} (image-only and TOF scenes have none"
+                           + (f"; {unbanded} scenes were catalogued without area by range: reprocess them "
+                              "with --force" if unbanded else "") + ")")
+    d = rocks.column("diameter_m").to_numpy().astype(float)  # null-free: the query wants a diameter
+    dups = 0
+    area = summed
+    if dedupe:
+        site, scene, usable = _codes(rocks)
+        f = lambda name: rocks.column(name).to_numpy().astype(float)  # noqa: E731  (nulls: NaN)
+        owner = claims(site, scene, f("site_x_m"), f("site_y_m"), d, f("range_m"), usable, match or MatchParams())
+        dups = int((owner >= 0).sum())
+        d = d[owner < 0]
+        area = union_area(scenes, window.bands)
+    base = compute(d, area, d_min, d_max)
+    return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered,
+                      range_window_m=(float(min_range_m), max_range_m) if window.bands else None,
+                      no_range_bands=unbanded)
+
+
+@dataclass(frozen=True)
+class _Window:
+    """A window [lo, hi) m of range from the camera, as range bands [first, end) (None:
+    every range)."""
+
+    lo: float
+    hi: float | None
+    bands: tuple[int, int] | None
+
+    @classmethod
+    def of(cls, lo: float, hi: float | None, band_m: float) -> "_Window":
+        """Return the window; raise ``RockcatError`` for one that is not whole bands."""
+        from rockcat.errors import RockcatError
+
+        if not lo and hi is None:
+            return cls(lo, hi, None)
+        window = cls(lo, hi, None)
+        edges = [lo] + ([hi] if hi is not None else [])
+        if any(v < 0 or abs(v / band_m - round(v / band_m)) > 1e-9 for v in edges) or (hi is not None and hi <= lo):
+            raise RockcatError(f"range window {window.text}: the area is stored per {band_m:g} m band of range, "
+                               f"so give whole multiples of {band_m:g} m, minimum under maximum")
+        return cls(lo, hi, (int(round(lo / band_m)), int(round(hi / band_m)) if hi is not None else 1 << 30))
+
+    @property
+    def text(self) -> str:
+        return f"{self.lo:g}-{self.hi:g} m" if self.hi is not None else f">= {self.lo:g} m"
+
+    def rock_condition(self) -> str:
+        """Return the SQL condition on ``rocks.range_m`` ("" for every range)."""
+        if not self.bands:
+            return ""
+        return f" AND range_m >= {float(self.lo)!r}" + (f" AND range_m < {float(self.hi)!r}" if self.hi is not None else "")
+
+    def area(self, scenes) -> float:
+        """Return the plain sum of the scenes' imaged area within the window (m^2)."""
+        if not self.bands:
+            return float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
+        return float(sum(np.sum(v[self.bands[0]:self.bands[1]]) for v in scenes["area_by_range_m2"]))
+
+
+def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window):
+    """Return the rocks (Arrow) and area scenes (pandas) an SFD needs, whether the
+    condition selected the area's scenes too, and how many scenes a range window left
+    out for want of area by range."""
+    import duckdb
+
+    from rockcat.catalog.query import check_read_only, connect
+    from rockcat.errors import RockcatError
+
     cover = ", coverage_cell_m, coverage_starts, coverage_lengths" if dedupe else ""
-    if bands:
+    if window.bands:
         cover += ", area_by_range_m2" + (", coverage_bands" if dedupe else "")
     ok_sql = "FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL"
     area_sql = f"SELECT scene_id, mission, site, site_frame, imaged_area_m2{cover} {ok_sql}"
-    if bands:
+    if window.bands:
         area_sql += " AND area_by_range_m2 IS NOT NULL"
     cols = "diameter_m, scene_id, mission, site, site_frame, site_x_m, site_y_m, range_m" if dedupe else "diameter_m"
-    rock_cond = f"diameter_m IS NOT NULL AND ({where})" if where else "diameter_m IS NOT NULL"
-    if bands:
-        rock_cond += f" AND range_m >= {float(min_range_m)!r}"
-        if max_range_m is not None:
-            rock_cond += f" AND range_m < {float(max_range_m)!r}"
+    rock_cond = (f"diameter_m IS NOT NULL AND ({where})" if where else "diameter_m IS NOT NULL") + window.rock_condition()
     con = connect(catalog)
     try:
         filtered = False
@@ -180,52 +245,12 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
             raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
         scenes = con.execute("SELECT * FROM area").fetchdf()
         unbanded = 0
-        if bands:
+        if window.bands:
             cond = f" AND ({where})" if filtered else ""
-            unbanded = con.execute(f"SELECT count(*) {ok_sql} AND area_by_range_m2 IS NULL{cond}").fetchone()[0]
+            unbanded = int(con.execute(f"SELECT count(*) {ok_sql} AND area_by_range_m2 IS NULL{cond}").fetchone()[0])
     finally:
         con.close()
-    if bands:
-        summed = float(sum(np.sum(v[bands[0]:bands[1]]) for v in scenes["area_by_range_m2"]))
-    else:
-        summed = float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
-    if not summed:
-        within = f" within {_window_text(min_range_m, max_range_m)} of the camera" if bands else ""
-        raise RockcatError(f"{catalog}: no scene with an imaged area{within} (image-only and TOF scenes have none"
-                           + (f"; {unbanded} scenes were catalogued without area by range: reprocess them "
-                              "with --force" if unbanded else "") + ")")
-    d = rocks.column("diameter_m").to_numpy().astype(float)  # null-free: the query wants a diameter
-    dups = 0
-    area = summed
-    if dedupe:
-        site, scene, usable = _codes(rocks)
-        f = lambda name: rocks.column(name).to_numpy().astype(float)  # noqa: E731  (nulls: NaN)
-        owner = claims(site, scene, f("site_x_m"), f("site_y_m"), d, f("range_m"), usable, match or MatchParams())
-        dups = int((owner >= 0).sum())
-        d = d[owner < 0]
-        area = union_area(scenes, bands)
-    base = compute(d, area, d_min, d_max)
-    return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered,
-                      range_window_m=(float(min_range_m), max_range_m) if bands else None,
-                      no_range_bands=int(unbanded))
-
-
-def _range_bands(lo: float, hi: float | None, band_m: float) -> tuple[int, int] | None:
-    """Return the range bands [first, end) of the window [lo, hi) m, None for no window;
-    raise ``RockcatError`` for a window that is not whole bands."""
-    from rockcat.errors import RockcatError
-
-    if not lo and hi is None:
-        return None
-    edges = [lo] + ([hi] if hi is not None else [])
-    if any(v < 0 or abs(v / band_m - round(v / band_m)) > 1e-9 for v in edges) or (hi is not None and hi <= lo):
-        raise RockcatError(f"range window {_window_text(lo, hi)}: the area is stored per {band_m:g} m band of range, "
-                           f"so give whole multiples of {band_m:g} m, minimum under maximum")
-    return int(round(lo / band_m)), (int(round(hi / band_m)) if hi is not None else 1 << 30)
-
-
-def _window_text(lo: float, hi: float | None) -> str:
-    return f"{lo:g}-{hi:g} m" if hi is not None else f">= {lo:g} m"
+    return rocks, scenes, filtered, unbanded
 
 
 def _codes(rocks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
