@@ -98,11 +98,11 @@ def union_cells(starts: np.ndarray, lengths: np.ndarray) -> int:
     return int(np.clip(e - np.maximum(s, before), 0, None).sum())
 
 
-def _ground_points(state: xr.Dataset, config: PipelineConfig) -> tuple[np.ndarray, np.ndarray | None, int] | None:
+def _ground_points(state: xr.Dataset, config: PipelineConfig) -> tuple[np.ndarray, np.ndarray, int] | None:
     """Return the valid XYZ points (n, 3; m, the state's frame) within the accepted
-    range of the camera centre, their range bands (``RANGE_BAND_M`` wide, int8; None
-    without a camera model) and the number of bands; ``None`` for a scene without an
-    XYZ image."""
+    range of the camera centre (the frame's origin without a camera model, as for the
+    rocks' ``range_m``), their range bands (``RANGE_BAND_M`` wide, int8) and the number
+    of bands; ``None`` for a scene without an XYZ image."""
     if "xyz" not in state or state["xyz"].dims[0] != "y":
         return None
     max_range = 30.0
@@ -112,9 +112,7 @@ def _ground_points(state: xr.Dataset, config: PipelineConfig) -> tuple[np.ndarra
     n_bands = max(int(np.ceil(max_range / RANGE_BAND_M)), 1)
     pts = state["xyz"].values.reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)].astype(np.float64)
-    if "camera" not in state.attrs:
-        return pts, None, n_bands
-    c = np.asarray(json.loads(state.attrs["camera"])["c"])
+    c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
     r = np.linalg.norm(pts - c, axis=1)
     near = r <= max_range
     band = np.minimum(r[near] // RANGE_BAND_M, n_bands - 1).astype(np.int8)
@@ -144,7 +142,7 @@ def ground_coverage(state: xr.Dataset, config: PipelineConfig) -> GroundCoverage
     * the area covered by valid XYZ within the accepted range: the occupied
       ``AREA_CELL_M`` cells of the XYZ frame's horizontal plane (a source may give it
       instead, attribute ``imaged_area_m2``; None for image-only scenes), and the same
-      cells by range band (with a camera model: ranges from its centre);
+      cells by range band (ranges from the camera centre, or the frame's origin);
     * the sorted keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the site
       frame's horizontal (x, y) plane holding those points (None without XYZ or without
       a relation to a site frame), with their range bands."""
@@ -154,9 +152,6 @@ def ground_coverage(state: xr.Dataset, config: PipelineConfig) -> GroundCoverage
     pts, band, n_bands = got
     m = to_site_matrix(state.attrs)
     site = pts @ m[:3, :3].T + m[:3, 3] if m is not None else None
-    if band is None:
-        area = float(len(cell_keys(pts[:, :2], AREA_CELL_M)) * AREA_CELL_M ** 2)
-        return GroundCoverage(area, None, cell_keys(site[:, :2], COVERAGE_CELL_M) if site is not None else None)
     _, area_bands = banded_cells(pts[:, :2], band, AREA_CELL_M)
     by_range = np.bincount(area_bands, minlength=n_bands) * AREA_CELL_M ** 2
     if site is None:

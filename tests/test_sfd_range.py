@@ -109,6 +109,10 @@ def test_a_scenes_area_is_split_by_range_from_its_camera():
     inside = cov.cells[cov.cell_bands < 5].size * 0.25 ** 2
     r = np.sqrt(25 - 2.25)
     assert inside == pytest.approx(np.pi * r * r + np.pi * r * 0.25, rel=0.02)
+    # without a camera model, ranges are from the frame's origin, as the rocks' range_m are
+    no_camera = xr.Dataset({"xyz": state["xyz"]}, attrs={k: v for k, v in state.attrs.items() if k != "camera"})
+    bare = ground_coverage(no_camera, resolve({}))
+    assert np.array_equal(bare.area_by_range_m2, cov.area_by_range_m2) and np.array_equal(bare.cell_bands, cov.cell_bands)
 
 
 @pytest.mark.slow
