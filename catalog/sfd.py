@@ -138,14 +138,14 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     With ``dedupe`` (the default) a rock seen in several scenes of one site counts once
     and overlapping ground once (``rockcat.catalog.unique``)."""
     from rockcat.catalog.coverage import RANGE_BAND_M
-    from rockcat.catalog.unique import MatchParams, claims, union_area
+    from rockcat.catalog.unique import MatchParams, claims, scene_areas, union_area
     from rockcat.errors import RockcatError
 
     window = _Window.of(min_range_m, max_range_m, RANGE_BAND_M)
     rocks, scenes, filtered, unbanded = _read(catalog, where, dedupe, window)
-    summed = window.area(scenes)
+    summed = float(scene_areas(scenes, window.bands).sum())
     if not summed:
-        within = f" within {window.text} of the camera" if window.bands else ""
+        within = f" within {window_text(min_range_m, max_range_m)} of the camera" if window.bands else ""
         raise RockcatError(f"{catalog}: no scene with an imaged area{within} (image-only and TOF scenes have none"
                            + (f"; {unbanded} scenes were catalogued without area by range: reprocess them "
                               "with --force" if unbanded else "") + ")")
@@ -165,6 +165,11 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
                       no_range_bands=unbanded)
 
 
+def window_text(lo: float, hi: float | None) -> str:
+    """Return a range window [lo, hi) m as text ("0-10 m", "beyond 10 m")."""
+    return f"{lo:g}-{hi:g} m" if hi is not None else f"beyond {lo:g} m"
+
+
 @dataclass(frozen=True)
 class _Window:
     """A window [lo, hi) m of range from the camera, as range bands [first, end) (None:
@@ -181,28 +186,17 @@ class _Window:
 
         if not lo and hi is None:
             return cls(lo, hi, None)
-        window = cls(lo, hi, None)
         edges = [lo] + ([hi] if hi is not None else [])
         if any(v < 0 or abs(v / band_m - round(v / band_m)) > 1e-9 for v in edges) or (hi is not None and hi <= lo):
-            raise RockcatError(f"range window {window.text}: the area is stored per {band_m:g} m band of range, "
-                               f"so give whole multiples of {band_m:g} m, minimum under maximum")
+            raise RockcatError(f"range window {window_text(lo, hi)}: the area is stored per {band_m:g} m band of "
+                               f"range, so give whole multiples of {band_m:g} m, minimum under maximum")
         return cls(lo, hi, (int(round(lo / band_m)), int(round(hi / band_m)) if hi is not None else 1 << 30))
-
-    @property
-    def text(self) -> str:
-        return f"{self.lo:g}-{self.hi:g} m" if self.hi is not None else f">= {self.lo:g} m"
 
     def rock_condition(self) -> str:
         """Return the SQL condition on ``rocks.range_m`` ("" for every range)."""
         if not self.bands:
             return ""
         return f" AND range_m >= {float(self.lo)!r}" + (f" AND range_m < {float(self.hi)!r}" if self.hi is not None else "")
-
-    def area(self, scenes) -> float:
-        """Return the plain sum of the scenes' imaged area within the window (m^2)."""
-        if not self.bands:
-            return float(scenes["imaged_area_m2"].sum()) if len(scenes) else 0.0
-        return float(sum(np.sum(v[self.bands[0]:self.bands[1]]) for v in scenes["area_by_range_m2"]))
 
 
 def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window):

@@ -192,6 +192,14 @@ def _claim(indptr, nbr, scene, rank, order):
     return owner
 
 
+def scene_areas(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> np.ndarray:
+    """Return each scene's imaged area (m^2): ``imaged_area_m2``, or with ``bands`` =
+    (first, end) the sum of its ``area_by_range_m2`` over those range bands."""
+    if bands is None:
+        return scenes["imaged_area_m2"].to_numpy(float)
+    return np.array([float(np.sum(v[bands[0]:bands[1]])) for v in scenes["area_by_range_m2"]], float)
+
+
 def union_area(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> float:
     """Return the imaged area (m^2) of ``scenes`` with overlapping ground counted once;
     with ``bands`` = (first, end), only the ground of range bands first <= b < end
@@ -202,10 +210,7 @@ def union_area(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> fl
     docstring), and with ``bands`` ``area_by_range_m2`` (not null) and
     ``coverage_bands``."""
     scenes = scenes[scenes["imaged_area_m2"].notna()]
-    if bands is None:
-        areas = scenes["imaged_area_m2"].to_numpy(float)
-    else:
-        areas = np.array([float(np.sum(v[bands[0]:bands[1]])) for v in scenes["area_by_range_m2"]])
+    areas = scene_areas(scenes, bands)
     has = scenes["coverage_starts"].notna() & scenes["site_frame"].notna() & scenes["site"].notna()
     if bands is not None:
         has &= scenes["coverage_bands"].notna()

@@ -41,6 +41,8 @@ PRODUCT_RE = re.compile(
 )
 IMAGE_TYPES = ("FFL",)
 XYZ_TYPE = "XYL"
+
+
 def _sample_dtypes() -> dict[tuple[str, int], str]:
     """Return the numpy dtype of each PDS3 (SAMPLE_TYPE, SAMPLE_BITS), every alias of the
     PDS3 Standards (appendix C) included: MSB / SUN / MAC / plain names are big-endian,

@@ -23,9 +23,8 @@ before Open3D's tensor reader sees the file, so a broken or hostile file gets a 
 Scene state (dimension ``point``, in sensor metres): ``xyz``, ``intensity``,
 ``raw_index`` (row-major index into the organized frame); attributes ``width``,
 ``height``, ``up`` (the world's up direction in the sensor frame: from
-``sensor_to_world`` and ``world_up``, else that of a level sensor — -y in the optical
-axes, z forward and y down, or +y when the scene lies at negative z, the OpenGL
-camera's axes), ``sensor_to_world``.
+``sensor_to_world`` and ``world_up``, else estimated from the points, see
+``_up_without_pose``), ``sensor_to_world``, ``notes``.
 """
 
 from __future__ import annotations
@@ -279,6 +278,30 @@ def plane_normal(points: np.ndarray, toward: np.ndarray, sample: int = 20_000) -
     return n if n @ toward >= 0 else -n
 
 
+def _up_without_pose(points: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Return the up direction of a frame without a pose (``points`` in sensor metres)
+    and the notes saying how it was found: the normal of the points' least-squares plane
+    (the pile's mean surface) when it lies within ``PLANE_UP_MAX_DEG`` of a level
+    sensor's up, else the level sensor's — -y in the optical axes (PCL, OpenCV: z
+    forward, y down), +y when the scene lies at negative z (the OpenGL camera's axes:
+    looking along -z, y up; the optical axes turned half a turn about x)."""
+    notes = []
+    level = np.array([0.0, -1.0, 0.0])
+    if float(np.median(points[:, 2])) < 0:
+        level = -level
+        notes.append("axes: the points lie at negative z, so the OpenGL camera axes (looking along -z, y up) "
+                     "were assumed; capture.json sensor_to_world and world_up make it explicit")
+    normal = plane_normal(points, level)
+    off = float(np.degrees(np.arccos(np.clip(normal @ level, -1.0, 1.0))))
+    if off <= PLANE_UP_MAX_DEG:
+        notes.append(f"up: no pose in capture.json, so up is the normal of the frame's least-squares plane "
+                     f"(the pile's mean surface), {off:.1f} deg from a level sensor's")
+        return normal, notes
+    notes.append(f"up: no pose in capture.json and the frame's least-squares plane is {off:.1f} deg "
+                 f"from a level sensor's up, so a level sensor is assumed")
+    return level, notes
+
+
 def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, width: int,
            height: int) -> xr.Dataset:
     """The scene state of a frame's points (``xyz`` in the file's units; ``inten`` None
@@ -304,26 +327,12 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     valid = np.isfinite(xyz).all(axis=1) & (np.isfinite(inten) | missing) & (np.abs(xyz) < 1e3).all(axis=1)
     if not valid.any():
         raise InputError(path, "no valid points (all NaN or infinite)")
-    up = np.array([0.0, -1.0, 0.0])  # level sensor, optical axes (PCL, OpenCV): z forward, y down
     s2w = scene.meta.get("sensor_to_world")
     site = {}
-    if s2w is None and float(np.median(xyz[valid, 2])) < 0:
-        # the scene lies at negative z: the OpenGL camera axes (looking along -z, y up),
-        # the optical axes turned half a turn about x
-        up = np.array([0.0, 1.0, 0.0])
-        notes.append("axes: the points lie at negative z, so the OpenGL camera axes (looking along -z, y up) "
-                     "were assumed; capture.json sensor_to_world and world_up make it explicit")
     if s2w is None:
-        normal = plane_normal(xyz[valid].astype(np.float64), up)
-        off = float(np.degrees(np.arccos(np.clip(normal @ up, -1.0, 1.0))))
-        if off <= PLANE_UP_MAX_DEG:
-            up = normal
-            notes.append(f"up: no pose in capture.json, so up is the normal of the frame's least-squares plane "
-                         f"(the pile's mean surface), {off:.1f} deg from a level sensor's")
-        else:
-            notes.append(f"up: no pose in capture.json and the frame's least-squares plane is {off:.1f} deg "
-                         f"from a level sensor's up, so a level sensor is assumed")
-    if s2w is not None:
+        up, up_notes = _up_without_pose(xyz[valid].astype(np.float64))
+        notes += up_notes
+    else:
         m = np.asarray(s2w, float)
         if m.shape != (4, 4) or not np.isfinite(m).all():
             raise InputError(scene.path(len(scene.paths) - 1), "sensor_to_world is not a finite 4x4 matrix")

@@ -82,21 +82,17 @@ def intensity_threshold(intensity: np.ndarray, p: PreprocessParams) -> tuple[flo
 
 def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     xyz = state["xyz"].values.astype(np.float64)
-    if state.attrs.get("intensity_missing"):  # the source's note says so
-        threshold, note = -np.inf, None
-        keep = np.ones(len(xyz), bool)
-    else:
-        threshold, note = intensity_threshold(state["intensity"].values, p)
-        keep = state["intensity"].values >= threshold
-    if keep.sum() < p.min_neighbours and state.attrs.get("intensity_missing"):
-        raise InputError(state.attrs.get("source_path", state.attrs.get("scene_id", "?")),
-                         f"fewer than {p.min_neighbours} points")
+    missing = bool(state.attrs.get("intensity_missing"))  # the source's note says so
+    threshold, note = (-np.inf, None) if missing else intensity_threshold(state["intensity"].values, p)
+    keep = np.ones(len(xyz), bool) if missing else state["intensity"].values >= threshold
     if keep.sum() < p.min_neighbours:
-        top = float(np.nanmax(state["intensity"].values)) if state.sizes.get("point", 0) else float("nan")
+        why = ""
+        if not missing:
+            top = float(np.nanmax(state["intensity"].values)) if state.sizes.get("point", 0) else float("nan")
+            why = (f" at intensity >= {threshold:g} (brightest {top:g}, intensity_rule {p.intensity_rule}); "
+                   f"see [tof.preprocess] min_intensity and intensity_rule")
         raise InputError(state.attrs.get("source_path", state.attrs.get("scene_id", "?")),
-                         f"fewer than {p.min_neighbours} points at intensity >= {threshold:g} (brightest "
-                         f"{top:g}, intensity_rule {p.intensity_rule}); see [tof.preprocess] min_intensity "
-                         f"and intensity_rule")
+                         f"fewer than {p.min_neighbours} points{why}")
     if note:
         state = with_note(state, note)
     idx = np.flatnonzero(keep)

@@ -219,7 +219,7 @@ def cmd_eval(args) -> int:
 
 
 def cmd_sfd(args) -> int:
-    from rockcat.catalog.sfd import from_catalog, plot
+    from rockcat.catalog.sfd import from_catalog, plot, window_text
 
     sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max, dedupe=not args.no_dedupe,
                        min_range_m=args.min_range, max_range_m=args.max_range)
@@ -231,9 +231,7 @@ def cmd_sfd(args) -> int:
     print(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m^2; Golombek-Rapp k = {k} "
           f"(fit over {sfd.d_min:g}-{sfd.d_max:g} m) -> {out.with_suffix('.csv')}, {out.with_suffix('.png')}")
     if sfd.range_window_m:
-        lo, hi = sfd.range_window_m
-        window = f"{lo:g}-{hi:g} m" if hi is not None else f"beyond {lo:g} m"
-        print(f"range window {window} from the camera: rocks and imaged area both"
+        print(f"range window {window_text(*sfd.range_window_m)} from the camera: rocks and imaged area both"
               + (f"; {sfd.no_range_bands} scenes left out, catalogued without area by range "
                  "(reprocess them with --force)" if sfd.no_range_bands else ""))
     if not args.no_dedupe:

@@ -15,7 +15,7 @@ from typing import Any
 import pyarrow as pa
 import xarray as xr
 
-from rockcat.catalog.coverage import GroundCoverage
+from rockcat.catalog.coverage import COVERAGE_CELL_M, GroundCoverage, cell_runs, ground_coverage, run_bands
 from rockcat.config import PipelineConfig
 from rockcat.errors import InputError, RockcatError
 from rockcat.plugin import KIND_PIPELINE, notes_of, sources
@@ -78,7 +78,6 @@ def run_pipeline(scene: Scene, config: PipelineConfig) -> tuple[xr.Dataset, dict
 
 def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: int = 2) -> SceneOutcome:
     """Process one scene; never raises for a bad scene (the outcome records the error)."""
-    from rockcat.catalog.coverage import ground_coverage
     from rockcat.catalog.rows import rocks_table
 
     t_start = time.perf_counter()
@@ -133,7 +132,6 @@ def _meta_text(scene: Scene, key: str) -> str | None:
 
 def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | None) -> dict[str, Any]:
     """Return the ``scenes`` record of an outcome (``SCENES_SCHEMA``)."""
-    from rockcat.catalog.coverage import COVERAGE_CELL_M, cell_runs, run_bands
     from rockcat.catalog.rows import parse_time
 
     s = outcome.scene

@@ -69,7 +69,8 @@ def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, 
     write_pcd(cap / name, frame.xyz, INTENSITY_UNITS[intensity_units](frame.intensity),
               fmt="ascii" if seed % 4 == 3 else "binary")
     (cap / "capture.json").write_text(json.dumps({
-        "model": "SR4030" if intensity_units == "sr4030" else f"TOF ({intensity_units} intensity)", "units": "m", "site": site, "captured_at": when.isoformat(),
+        "model": "SR4030" if intensity_units == "sr4030" else f"TOF ({intensity_units} intensity)",
+        "units": "m", "site": site, "captured_at": when.isoformat(),
         "width": width, "height": height, "fov_deg": [43.6, 34.6],
         "sensor_to_world": frame.sensor_to_world.tolist(), "world_up": [0.0, 0.0, -1.0],
         "frames": [name],
