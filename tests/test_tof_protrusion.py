@@ -87,3 +87,51 @@ def test_classify_combines_the_score_and_protrusion_tests():
     assert run(_state(0.2, 2.0, radius=0.5), ClassifyParams(min_rise_ratio=0))["boulder"].values.max() == 1
     # the acceptance works on its own too (rejection off)
     assert run(_state(0.25, 0.5), ClassifyParams(min_protrusion_m=0))["boulder"].values.max() == 1
+
+
+def _dome_cut_by_the_frame(height: float = 0.3, radius: float = 0.3):
+    """A level floor sampled every 2 cm with a dome on it, seen through a window (the
+    frame's border) that cuts the dome on three sides, so that its ring is a patch on
+    the fourth, where the floor falls away in a ramp (0.5 m per m); returns points,
+    the dome's indices and up."""
+    gx, gy = np.arange(-0.1, 0.46, 0.02), np.arange(-0.2, 0.21, 0.02)
+    x, y = np.meshgrid(gx, gy)
+    r2 = (x**2 + y**2) / radius**2
+    floor = np.where(x > radius, -0.5 * (x - radius), 0.0)
+    h = np.where(r2 < 1, height * np.sqrt(np.clip(1 - r2, 0, None)), floor)
+    pts = np.column_stack([x.ravel(), h.ravel(), y.ravel()]) + np.array([0, 0, 3.0])
+    return pts, np.flatnonzero(r2.ravel() < 1), np.array([0.0, 1.0, 0.0])
+
+
+def test_a_ring_cut_by_the_frame_keeps_the_piles_up():
+    from rockcat.plugins.tof.classify import ring_sectors
+
+    pts, members, up = _dome_cut_by_the_frame()
+    tree = cKDTree(pts)
+    ring = np.setdiff1d(np.unique(np.concatenate(tree.query_ball_point(pts[members], 0.15))), members)
+    assert ring_sectors(pts[ring] - pts[members].mean(axis=0), up) < 6  # a patch on one side
+    # fitted freely, the ramp's tilt is carried under the dome and hides a quarter of it
+    assert protrusion(pts, members, tree, 0.15, up) < 0.8 * 0.3
+    # at the border the plane keeps up as its normal: the dome's 0.3 m, measured from
+    # the lower envelope of the patch (the ramp falls 7.5 cm across it)
+    assert 0.28 < protrusion(pts, members, tree, 0.15, up, at_border=True) < 0.36
+    # a full ring is fitted freely even at the border (a tilted pile stays tilted)
+    pts, members, up = _plane_with_dome(0.2)
+    assert protrusion(pts, members, cKDTree(pts), 0.15, up, at_border=True) == protrusion(pts, members, cKDTree(pts), 0.15, up)
+
+
+def test_frame_border_marks_the_coarse_points_on_the_frame_edge():
+    import xarray as xr
+
+    from rockcat.plugins.tof.classify import frame_border
+
+    width, height = 6, 5
+    raw = np.arange(width * height)
+    coarse = raw.copy()  # one coarse point per pixel
+    state = xr.Dataset({"raw_index": (("point",), raw), "coarse_of_point": (("point",), coarse),
+                        "cxyz": (("coarse", "xyz"), np.zeros((len(raw), 3)))}, attrs={"width": width, "height": height})
+    border = frame_border(state, margin_px=0).reshape(height, width)
+    assert border[0].all() and border[-1].all() and border[:, 0].all() and border[:, -1].all()
+    assert not border[1:-1, 1:-1].any()
+    flat = state.assign_attrs(height=1, width=width * height)
+    assert not frame_border(flat).any()  # an unorganized frame has no border

@@ -11,7 +11,12 @@ candidate is the lower envelope of the coarse points within ``ring_m`` outside i
 least-squares plane (normal toward the pile's up), refitted three times to the ring
 points on or under it, so that a neighbouring boulder in the ring does not lift it
 (Di et al.'s ground-plane refit, applied to the pile). The rise is the 95th
-percentile of the candidate's heights above that plane. A candidate rising less than
+percentile of the candidate's heights above that plane. Where the candidate touches
+the border of an organized frame and its ring reaches less than half way round it
+(fewer than 6 of 12 30-degree sectors about its centroid, across up), the sensor's
+field of view has cut the ring to a patch on one side, whose tilt extrapolated
+under the candidate says nothing of the pile there: the plane then keeps the pile's
+up as its normal and only its level is refitted. A candidate rising less than
 ``min_protrusion_m`` is a cluster of cobbles on a crest, which is convex at the
 feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x the smallest
 oversize boulder, 0.4 m), clears the cobble clusters of the synthetic piles (up to
@@ -76,25 +81,55 @@ def reflectivity(pts: np.ndarray, nrm: np.ndarray, intensity: np.ndarray) -> np.
 
 
 REFITS = 3  # lower-envelope refits of the ring plane, as Di et al. refit the ground
+HALF_RING_SECTORS = 6  # of 12: a ring reaching less than half way round the candidate
 
 
-def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray) -> float:
+def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray,
+               at_border: bool = False) -> float:
     """Return how far (m) a candidate's points rise above the pile around it: the 95th
     percentile of their heights above the least-squares plane (PCA) of the points
-    within ``ring_m`` outside it, the normal turned toward ``up``; NaN without a ring."""
+    within ``ring_m`` outside it, the normal turned toward ``up``; NaN without a ring.
+    ``at_border``: the candidate touches the frame's border, so that a ring reaching
+    less than half way round it keeps ``up`` as the plane's normal."""
     inside = np.zeros(len(pts), bool)
     inside[members] = True
     near = np.unique(np.concatenate(tree.query_ball_point(pts[members], ring_m)))
     ring = pts[near[~inside[near]]]
     if len(ring) < 10:
         return float("nan")
-    c, n = _plane(ring, up)
+    fixed = at_border and ring_sectors(ring - pts[members].mean(axis=0), up) < HALF_RING_SECTORS
+    fit = (lambda P: (P.mean(axis=0), up)) if fixed else (lambda P: _plane(P, up))
+    c, n = fit(ring)
     for _ in range(REFITS):
         below = ring[(ring - c) @ n <= 0]
         if len(below) < 10:
             break
-        c, n = _plane(below, up)
+        c, n = fit(below)
     return float(np.percentile((pts[members] - c) @ n, 95))
+
+
+def ring_sectors(offsets: np.ndarray, up: np.ndarray) -> int:
+    """Return how many of the 12 30-degree sectors about ``up`` hold one of ``offsets``
+    (points relative to a candidate's centroid, m)."""
+    e1 = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
+    azimuth = np.arctan2(offsets @ e2, offsets @ e1)
+    return int(np.unique(np.floor((azimuth + np.pi) / (np.pi / 6)).astype(int) % 12).size)
+
+
+def frame_border(state: xr.Dataset, margin_px: int = 1) -> np.ndarray:
+    """Return, per coarse point, whether one of its raw points lies within ``margin_px``
+    pixels of an organized frame's border (all False for unorganized frames)."""
+    border = np.zeros(state.sizes["coarse"], bool)
+    width, height = int(state.attrs.get("width", 0)), int(state.attrs.get("height", 1))
+    if height <= 1 or "raw_index" not in state or "coarse_of_point" not in state:
+        return border
+    raw, cop = state["raw_index"].values, state["coarse_of_point"].values
+    row, col = raw // width, raw % width
+    edge = (row <= margin_px) | (row >= height - 1 - margin_px) | (col <= margin_px) | (col >= width - 1 - margin_px)
+    border[cop[edge & (cop >= 0)]] = True
+    return border
 
 
 def _plane(P: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -117,13 +152,15 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     cpts = state["cxyz"].values.astype(float)
     tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
     up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
+    border = frame_border(state)
     cands = []
     for k in range(state.sizes.get("cand", 0)):
         size = float(state["cand_size"].values[k])
         si = sizes.index(size)
         members = state["cand_points"].values[k]
         mean_score = float(state["score"].values[si][members].mean())
-        rise = protrusion(cpts, members, tree, p.ring_m, up) if tree is not None else float("nan")
+        rise = (protrusion(cpts, members, tree, p.ring_m, up, bool(border[members].any()))
+                if tree is not None else float("nan"))
         convex = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
         if not convex and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
             convex = True  # a convex candidate standing this far out is a boulder, even nearly flush
@@ -156,5 +193,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.5", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.6", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")
