@@ -19,12 +19,16 @@ cells.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
-from rockcat.config import PipelineConfig
+if TYPE_CHECKING:  # the size-frequency analysis reads areas without the pipeline's imports
+    import xarray as xr
+
+    from rockcat.config import PipelineConfig
 
 #: Cell of the site-frame coverage grid (m): fine enough for the overlap of frames
 #: that cover hundreds of square metres each, coarse enough to store a few thousand
@@ -82,6 +86,16 @@ def run_cells(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     lengths = np.asarray(lengths, np.int64)
     base = np.repeat(starts - np.cumsum(lengths) + lengths, lengths)
     return base + np.arange(int(lengths.sum()), dtype=np.int64)
+
+
+def scene_areas(imaged_area_m2: np.ndarray, area_by_range_m2: Sequence | None = None,
+                bands: tuple[int, int] | None = None) -> np.ndarray:
+    """Return each scene's imaged area (m^2): ``imaged_area_m2``, or with ``bands`` =
+    (first, end) the sum of its ``area_by_range_m2`` (one list of band areas per
+    scene) over those range bands."""
+    if bands is None:
+        return np.asarray(imaged_area_m2, float)
+    return np.array([float(np.sum(v[bands[0]:bands[1]])) for v in area_by_range_m2], float)
 
 
 def union_cells(starts: np.ndarray, lengths: np.ndarray) -> int:

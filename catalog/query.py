@@ -41,6 +41,29 @@ def _columns(con: duckdb.DuckDBPyConnection, src: str, empty: str, prefix: str) 
     return ", ".join(out)
 
 
+_DUCKDB_TYPES = {"bool": "BOOLEAN", "int8": "TINYINT", "int32": "INTEGER", "int64": "BIGINT", "float": "FLOAT",
+                 "double": "DOUBLE", "string": "VARCHAR"}
+
+
+def duckdb_type(t: pa.DataType) -> str:
+    """Return the DuckDB type of an Arrow type of the catalogue schema, as DuckDB
+    itself maps it when it scans Arrow data."""
+    if pa.types.is_list(t):
+        return duckdb_type(t.value_type) + "[]"
+    if pa.types.is_map(t):
+        return f"MAP({duckdb_type(t.key_type)}, {duckdb_type(t.item_type)})"
+    if pa.types.is_timestamp(t):
+        return "TIMESTAMP WITH TIME ZONE" if t.tz else "TIMESTAMP"
+    return _DUCKDB_TYPES[str(t)]
+
+
+def _empty_view(con: duckdb.DuckDBPyConnection, name: str, schema: pa.Schema) -> None:
+    """Create view ``name``: no rows, the columns of ``schema``. Built in SQL, because
+    handing DuckDB an Arrow table imports pandas (0.5-1 s of every command's start)."""
+    cols = ", ".join(f'CAST(NULL AS {duckdb_type(f.type)}) AS "{f.name}"' for f in schema)
+    con.execute(f"CREATE VIEW {name} AS SELECT {cols} WHERE false")
+
+
 def connect(path: str | Path) -> duckdb.DuckDBPyConnection:
     """Return an in-memory DuckDB connection with ``rocks`` and ``scenes`` views,
     confined to reading the catalogue folder."""
@@ -51,8 +74,8 @@ def connect(path: str | Path) -> duckdb.DuckDBPyConnection:
     root = str(cat.path.resolve())
     scene_files = cat.files("scenes")
     rock_files = cat.files("rocks")
-    con.register("_scenes_empty", SCENES_SCHEMA.empty_table())
-    con.register("_rocks_empty", ROCKS_SCHEMA.empty_table())
+    _empty_view(con, "_scenes_empty", SCENES_SCHEMA)
+    _empty_view(con, "_rocks_empty", ROCKS_SCHEMA)
     if scene_files:
         src = f"read_parquet({_sql_list(scene_files)}, union_by_name=true)"
         cols = _columns(con, src, "_scenes_empty", "")

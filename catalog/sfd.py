@@ -74,6 +74,16 @@ class SFD:
         f = np.where(idx > 0, self.cum_fractional_area[np.maximum(idx - 1, 0)], 0.0)
         return grid, n, f
 
+    def write_csv(self, path: Path, points: int = 200) -> Path:
+        """Write ``table``'s columns as CSV (header line, one row per diameter) to
+        ``path`` and return it; without pandas, whose import would double the start-up
+        of ``rockcat sfd``."""
+        d, n, f = self.curve(points)
+        model = model_fraction(d, self.k) if self.k else np.full(d.shape, np.nan)
+        np.savetxt(path, np.column_stack([d, n, f, model]), delimiter=",", fmt="%.17g", comments="",
+                   header="diameter_m,cum_number_per_m2,cum_fractional_area,model_fractional_area")
+        return path
+
     def table(self, points: int = 200):
         """Return a pandas DataFrame at log-spaced diameters: diameter, cumulative number
         per m^2, cumulative fractional area, and the fitted model's fraction."""
@@ -137,28 +147,30 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     without area by range (before schema 4) are then left out (``no_range_bands``).
     With ``dedupe`` (the default) a rock seen in several scenes of one site counts once
     and overlapping ground once (``rockcat.catalog.unique``)."""
-    from rockcat.catalog.coverage import RANGE_BAND_M
-    from rockcat.catalog.unique import MatchParams, claims, scene_areas, union_area
+    from rockcat.catalog.coverage import RANGE_BAND_M, scene_areas
     from rockcat.errors import RockcatError
 
     window = _Window.of(min_range_m, max_range_m, RANGE_BAND_M)
     rocks, scenes, filtered, unbanded = _read(catalog, where, dedupe, window)
-    summed = float(scene_areas(scenes, window.bands).sum())
+    by_range = scenes.column("area_by_range_m2").to_pylist() if window.bands else None
+    summed = float(scene_areas(_floats(scenes.column("imaged_area_m2")), by_range, window.bands).sum())
     if not summed:
         within = f" within {window_text(min_range_m, max_range_m)} of the camera" if window.bands else ""
         raise RockcatError(f"{catalog}: no scene with an imaged area{within} (image-only and TOF scenes have none"
                            + (f"; {unbanded} scenes were catalogued without area by range: reprocess them "
                               "with --force" if unbanded else "") + ")")
-    d = rocks.column("diameter_m").to_numpy().astype(float)  # null-free: the query wants a diameter
+    d = _floats(rocks.column("diameter_m"))  # null-free: the query wants a diameter
     dups = 0
     area = summed
-    if dedupe:
+    if dedupe:  # numba and pandas: imported only here, so a plain SFD starts quickly
+        from rockcat.catalog.unique import MatchParams, claims, union_area
+
         site, scene, usable = _codes(rocks)
-        f = lambda name: rocks.column(name).to_numpy().astype(float)  # noqa: E731  (nulls: NaN)
+        f = lambda name: _floats(rocks.column(name))  # noqa: E731
         owner = claims(site, scene, f("site_x_m"), f("site_y_m"), d, f("range_m"), usable, match or MatchParams())
         dups = int((owner >= 0).sum())
         d = d[owner < 0]
-        area = union_area(scenes, window.bands)
+        area = union_area(scenes.to_pandas(), window.bands)
     base = compute(d, area, d_min, d_max)
     return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered,
                       range_window_m=(float(min_range_m), max_range_m) if window.bands else None,
@@ -200,7 +212,7 @@ class _Window:
 
 
 def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window):
-    """Return the rocks (Arrow) and area scenes (pandas) an SFD needs, whether the
+    """Return the rocks and area scenes (Arrow tables) an SFD needs, whether the
     condition selected the area's scenes too, and how many scenes a range window left
     out for want of area by range."""
     import duckdb
@@ -237,7 +249,7 @@ def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window)
             rocks = con.sql(sql).to_arrow_table()
         except duckdb.Error as e:
             raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
-        scenes = con.execute("SELECT * FROM area").fetchdf()
+        scenes = con.sql("SELECT * FROM area").to_arrow_table()
         unbanded = 0
         if window.bands:
             cond = f" AND ({where})" if filtered else ""
@@ -245,6 +257,21 @@ def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window)
     finally:
         con.close()
     return rocks, scenes, filtered, unbanded
+
+
+def _floats(column) -> np.ndarray:
+    """Return an Arrow column as float64 numpy, nulls as NaN. Read from the Arrow
+    buffer: pyarrow's ``to_numpy`` imports pandas, 0.5 s of a plain ``rockcat sfd``."""
+    import pyarrow as pa
+
+    a = column.cast(pa.float64()).combine_chunks()
+    if len(a) == 0:
+        return np.zeros(0)
+    values = np.frombuffer(a.buffers()[1], np.float64, count=len(a), offset=a.offset * 8)
+    if not a.null_count:
+        return values
+    valid = np.unpackbits(np.frombuffer(a.buffers()[0], np.uint8), bitorder="little")[a.offset:a.offset + len(a)]
+    return np.where(valid.astype(bool), values, np.nan)
 
 
 def _codes(rocks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -267,6 +294,7 @@ def plot(sfd: SFD, out: Path) -> Path:
     with the fitted model) as PNG."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter, NullFormatter
 
     fig = Figure(figsize=(11, 4.5), dpi=100)
     FigureCanvasAgg(fig)
@@ -274,7 +302,7 @@ def plot(sfd: SFD, out: Path) -> Path:
     d, n, f = sfd.curve(400)
     a1.loglog(d, n, ".-", ms=3)
     a1.set_xlabel("diameter D (m)")
-    a1.set_ylabel("cumulative number >= D per m$^2$")
+    a1.set_ylabel("cumulative number >= D per m\u00b2")
     a2.loglog(d, f, ".-", ms=3, label="catalogue")
     if sfd.k:
         dd = np.linspace(max(sfd.d_min, 1e-3), max(sfd.diameters_m.max(), sfd.d_min * 2), 200)
@@ -283,8 +311,12 @@ def plot(sfd: SFD, out: Path) -> Path:
     a2.set_xlabel("diameter D (m)")
     a2.set_ylabel("cumulative fractional area >= D")
     a2.legend()
-    fig.suptitle(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m$^2$")
-    fig.tight_layout()
+    for ax in (a1, a2):  # plain tick labels: the default 10^x ones are mathtext, 1 s of drawing
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            axis.set_minor_formatter(NullFormatter())
+    fig.suptitle(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m\u00b2")
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.9, wspace=0.28)  # tight_layout: +0.5 s
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
     return out

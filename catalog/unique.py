@@ -31,7 +31,7 @@ import numba as nb
 import numpy as np
 import pandas as pd
 
-from rockcat.catalog.coverage import union_cells
+from rockcat.catalog.coverage import scene_areas, union_cells
 
 SITE_KEY = ["mission", "site", "site_frame"]
 
@@ -192,14 +192,6 @@ def _claim(indptr, nbr, scene, rank, order):
     return owner
 
 
-def scene_areas(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> np.ndarray:
-    """Return each scene's imaged area (m^2): ``imaged_area_m2``, or with ``bands`` =
-    (first, end) the sum of its ``area_by_range_m2`` over those range bands."""
-    if bands is None:
-        return scenes["imaged_area_m2"].to_numpy(float)
-    return np.array([float(np.sum(v[bands[0]:bands[1]])) for v in scenes["area_by_range_m2"]], float)
-
-
 def union_area(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> float:
     """Return the imaged area (m^2) of ``scenes`` with overlapping ground counted once;
     with ``bands`` = (first, end), only the ground of range bands first <= b < end
@@ -210,7 +202,8 @@ def union_area(scenes: pd.DataFrame, bands: tuple[int, int] | None = None) -> fl
     docstring), and with ``bands`` ``area_by_range_m2`` (not null) and
     ``coverage_bands``."""
     scenes = scenes[scenes["imaged_area_m2"].notna()]
-    areas = scene_areas(scenes, bands)
+    areas = scene_areas(scenes["imaged_area_m2"].to_numpy(float),
+                        scenes["area_by_range_m2"] if bands is not None else None, bands)
     has = scenes["coverage_starts"].notna() & scenes["site_frame"].notna() & scenes["site"].notna()
     if bands is not None:
         has &= scenes["coverage_bands"].notna()

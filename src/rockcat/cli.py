@@ -225,7 +225,7 @@ def cmd_sfd(args) -> int:
                        min_range_m=args.min_range, max_range_m=args.max_range)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    sfd.table().to_csv(out.with_suffix(".csv"), index=False)
+    sfd.write_csv(out.with_suffix(".csv"))
     plot(sfd, out.with_suffix(".png"))
     k = f"{sfd.k:.4f}" if sfd.k else "n/a (fewer than 5 rocks in range)"
     print(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m^2; Golombek-Rapp k = {k} "
