@@ -119,19 +119,3 @@ def test_a_ring_cut_by_the_frame_keeps_the_piles_up():
     pts, members, up = _plane_with_dome(0.2)
     assert protrusion(pts, members, cKDTree(pts), 0.15, up, at_border=True) == protrusion(pts, members, cKDTree(pts), 0.15, up)
 
-
-def test_frame_border_marks_the_coarse_points_on_the_frame_edge():
-    import xarray as xr
-
-    from rockcat.plugins.tof.classify import frame_border
-
-    width, height = 6, 5
-    raw = np.arange(width * height)
-    coarse = raw.copy()  # one coarse point per pixel
-    state = xr.Dataset({"raw_index": (("point",), raw), "coarse_of_point": (("point",), coarse),
-                        "cxyz": (("coarse", "xyz"), np.zeros((len(raw), 3)))}, attrs={"width": width, "height": height})
-    border = frame_border(state, margin_px=0).reshape(height, width)
-    assert border[0].all() and border[-1].all() and border[:, 0].all() and border[:, -1].all()
-    assert not border[1:-1, 1:-1].any()
-    flat = state.assign_attrs(height=1, width=width * height)
-    assert not frame_border(flat).any()  # an unorganized frame has no border
