@@ -17,9 +17,9 @@ the border of an organized frame and its ring reaches less than half way round i
 field of view has cut the ring to a patch on one side, whose tilt extrapolated
 under the candidate says nothing of the pile there: the plane then keeps the pile's
 up as its normal and only its level is refitted. An unorganized frame's border is
-the rectangle of its points' view directions (``view_border``). A candidate rising less than
-``min_protrusion_m`` is a cluster of cobbles on a crest, which is convex at the
-feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x the smallest
+the rectangle of its points' view directions (``view_border``). A candidate rising
+less than ``min_protrusion_m`` is a cluster of cobbles on a crest, which is convex at
+the feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x the smallest
 oversize boulder, 0.4 m), clears the cobble clusters of the synthetic piles (up to
 0.145 m above the envelope); set it to 0.4 x your oversize size. A candidate rising
 less than ``min_rise_ratio`` (0.25) x its largest visible extent is a sheet of pile
@@ -148,8 +148,6 @@ def view_border(xyz: np.ndarray, margin_px: int = 1, min_span: float = 0.5) -> n
     spacing. An edge counts only where its points span ``min_span`` of the other
     axis: returns reaching the top of the view only at a pile's crest (sky above) do
     not make the crest a border."""
-    from scipy.spatial import cKDTree
-
     edge = np.zeros(len(xyz), bool)
     depth = xyz[:, 2] * (1.0 if np.median(xyz[:, 2]) >= 0 else -1.0)
     front = depth > 1e-6
