@@ -98,6 +98,7 @@ class MergeParams:
     min_z: float = field(default=3.0, metadata={"help": "image object elevated: mean height / standard error"})
     max_overlap: float = field(default=0.3, metadata={"help": "image candidate overlapping range ones more: dropped"})
     ground_sigmas: float = field(default=2.0, metadata={"help": "ground point: within this x noise of the scene ground"})
+    margin_share: float = field(default=0.7, metadata={"help": "complete a rock into pixels without XYZ by image segments this much its own (0: off)"})
     min_band_m: float = field(default=0.005, metadata={"help": "ground point band: noise taken as at least this (m)"})
     image_check_m: float = field(default=10.0, metadata={"help": "beyond this range a rock needs an image edge (m)"})
     min_edge_contrast: float = field(default=2.5, metadata={"help": "image edge: rim gradient / surrounding gradient"})
@@ -321,6 +322,10 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     lut = np.zeros(int(combined.max()) + 1, np.int32)
     lut[np.asarray(keep_ids, int)] = np.arange(1, len(keep_ids) + 1, dtype=np.int32)
     rocks = lut[combined]
+    if has_xyz and p.margin_share > 0 and "segments" in state:
+        sky = state["sky"].values.astype(bool) if "sky" in state else np.zeros(shape, bool)
+        rocks = complete_into_margin(rocks, state["segments"].values, np.isfinite(xyz).all(axis=-1), sky,
+                                     p.margin_share)
     return state.assign(
         rocks=(("y", "x"), rocks, {"description": "final rock labels"}),
         method=(("rock",), np.asarray(methods, dtype=object)),
@@ -330,10 +335,41 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     )
 
 
+def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.ndarray, sky: np.ndarray,
+                         share: float) -> np.ndarray:
+    """Return ``rocks`` (labels) completed into the ground without XYZ: a mean-shift
+    segment of which at least ``share`` of the pixels with XYZ belong to one rock adds
+    its pixels without XYZ (not sky, not another rock's) to that rock. Where stereo has
+    no match — the left eye's first columns, which the right eye does not see, holes
+    of the correlator — a rock's range footprint stops at the margin while the image
+    still outlines it."""
+    margin = ~has_xyz & ~sky
+    if not margin.any() or not rocks.any():
+        return rocks
+    out = rocks.copy()
+    near = ndi.binary_dilation(margin, iterations=2)
+    for s, sl in enumerate(ndi.find_objects(segments), start=1):
+        if sl is None:
+            continue
+        seg = segments[sl] == s
+        if not (seg & margin[sl]).any() or not (seg & near[sl] & (rocks[sl] > 0)).any():
+            continue
+        owners = rocks[sl][seg & has_xyz[sl]]
+        if owners.size == 0:
+            continue
+        counts = np.bincount(owners)
+        counts[0] = 0
+        r = int(counts.argmax())
+        if r and counts[r] >= share * owners.size:
+            add = seg & margin[sl] & (out[sl] == 0)
+            out[sl][add] = r
+    return out
+
+
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.13",
+    version="1.14",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
