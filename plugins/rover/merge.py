@@ -346,24 +346,17 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
     margin = ~has_xyz & ~sky
     if not margin.any() or not rocks.any():
         return rocks
-    out = rocks.copy()
-    near = ndi.binary_dilation(margin, iterations=2)
-    for s, sl in enumerate(ndi.find_objects(segments), start=1):
-        if sl is None:
-            continue
-        seg = segments[sl] == s
-        if not (seg & margin[sl]).any() or not (seg & near[sl] & (rocks[sl] > 0)).any():
-            continue
-        owners = rocks[sl][seg & has_xyz[sl]]
-        if owners.size == 0:
-            continue
-        counts = np.bincount(owners)
-        counts[0] = 0
-        r = int(counts.argmax())
-        if r and counts[r] >= share * owners.size:
-            add = seg & margin[sl] & (out[sl] == 0)
-            out[sl][add] = r
-    return out
+    seg, rock = segments[has_xyz].astype(np.int64), rocks[has_xyz].astype(np.int64)
+    with_xyz = np.bincount(seg, minlength=int(segments.max()) + 1)  # per segment
+    base = int(rocks.max()) + 1
+    pairs, count = np.unique(seg[rock > 0] * base + rock[rock > 0], return_counts=True)
+    order = np.argsort(count, kind="stable")  # per segment, its largest rock last (wins)
+    owner = np.zeros(with_xyz.size, np.int64)
+    ps, pr = pairs[order] // base, pairs[order] % base
+    own = count[order] >= share * with_xyz[ps]
+    owner[ps[own]] = pr[own]
+    add = margin & (rocks == 0) & (owner[segments] > 0)
+    return np.where(add, owner[segments], rocks).astype(rocks.dtype)
 
 
 STAGE = Stage(
