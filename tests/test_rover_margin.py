@@ -47,3 +47,16 @@ def test_soil_sky_and_other_rocks_are_never_added():
     assert np.array_equal(out, rocks)
     # off, and nothing to complete without a margin
     assert np.array_equal(complete_into_margin(rocks, segments, np.ones_like(has_xyz), np.zeros_like(has_xyz), 0.7), rocks)
+
+
+def test_a_segment_mostly_beyond_the_correlators_reach_adds_nothing():
+    rocks, segments, has_xyz, disc, other = _scene()
+    # the rock's segment runs on over a wide far region without XYZ (40 x 20 px): its few
+    # pixels with XYZ are all the rock's, but most of it was never measured
+    has_xyz = has_xyz.copy()
+    far = np.zeros_like(has_xyz)
+    far[:, :20] = True
+    segments[far] = 2
+    out = complete_into_margin(rocks, segments, has_xyz, np.zeros_like(has_xyz), 0.7)
+    assert (segments == 2).sum() > 5 * (has_xyz & (segments == 2)).sum()
+    assert np.array_equal(out, rocks)

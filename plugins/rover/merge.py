@@ -335,11 +335,17 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     )
 
 
+#: A segment completes a rock only when at least this share of it has XYZ: a far-field
+#: segment mostly beyond the correlator's reach says nothing of one rock's outline.
+MARGIN_MIN_SEEN = 0.2
+
+
 def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.ndarray, sky: np.ndarray,
                          share: float) -> np.ndarray:
     """Return ``rocks`` (labels) completed into the ground without XYZ: a mean-shift
     segment of which at least ``share`` of the pixels with XYZ belong to one rock adds
-    its pixels without XYZ (not sky, not another rock's) to that rock. Where stereo has
+    its pixels without XYZ (not sky, not another rock's) to that rock, when at least
+    ``MARGIN_MIN_SEEN`` of the segment has XYZ. Where stereo has
     no match — the left eye's first columns, which the right eye does not see, holes
     of the correlator — a rock's range footprint stops at the margin while the image
     still outlines it."""
@@ -353,7 +359,8 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
     order = np.argsort(count, kind="stable")  # per segment, its largest rock last (wins)
     owner = np.zeros(with_xyz.size, np.int64)
     ps, pr = pairs[order] // base, pairs[order] % base
-    own = count[order] >= share * with_xyz[ps]
+    seen = with_xyz >= MARGIN_MIN_SEEN * np.bincount(segments.ravel(), minlength=with_xyz.size)
+    own = (count[order] >= share * with_xyz[ps]) & seen[ps]
     owner[ps[own]] = pr[own]
     add = margin & (rocks == 0) & (owner[segments] > 0)
     return np.where(add, owner[segments], rocks).astype(rocks.dtype)
