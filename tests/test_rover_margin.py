@@ -45,7 +45,7 @@ def test_soil_sky_and_other_rocks_are_never_added():
     segments[half] = 2
     out = complete_into_margin(rocks, segments, has_xyz, np.zeros_like(has_xyz), 0.7)
     assert np.array_equal(out, rocks)
-    # off, and nothing to complete without a margin
+    # nothing to complete where every pixel has XYZ
     assert np.array_equal(complete_into_margin(rocks, segments, np.ones_like(has_xyz), np.zeros_like(has_xyz), 0.7), rocks)
 
 
