@@ -46,7 +46,7 @@ def cast_solids(origin, dirs, centres, axes, rots, facets, nfs, hm, x0, y0, cell
                         (hm, float(x0), float(y0), float(cell)), depth, ids, which)
 
 
-@nb.njit(cache=True)
+@nb.njit  # not cached: takes a jitted function (raycast docstring)
 def _cast_solids(origin, dirs, centres, axes, rots, facets, nfs, height, args, depth, ids, which):
     full = np.zeros(centres.shape[0], np.int64)
     for i in range(dirs.shape[0]):

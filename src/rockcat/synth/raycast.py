@@ -4,6 +4,13 @@ Terrain: ``Z = -h(x, y)`` with ``h`` a sum of sinusoids plus a tilt (metres). Ro
 ellipsoids (semi-axes ``ax``, rotation ``rot`` local->world) optionally clipped by
 half-spaces ``n . p_local <= d`` (angular rocks). Everything is analytic, so the
 truth is exact.
+
+The functions that take a jitted height function as an argument (``march``,
+``hit_solid``, ``_cast_rocks``, ``heightmap._cast_solids``) are compiled per process,
+not cached: numba keys a cache entry by the dispatcher argument's identity, which
+differs in every process, so each run missed the cache, appended an entry, and the
+index eventually failed to save ("ReferenceError: underlying object has vanished",
+numba issue 2956) — seen here after 18 entries.
 """
 
 from __future__ import annotations
@@ -119,7 +126,7 @@ def rock_normal(p, centre, ax, rot, facets, which):
     return n / s
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True)  # not cached: takes a jitted function (raycast docstring)
 def march(origin, dirs, height, args, max_slope, t_max, max_iter, min_step, step_growth):
     """Return the hit distance of each ray on the surface Z = -height(x, y, args)
     (inf: none within ``t_max``): sphere tracing with the surface's Lipschitz bound
@@ -161,7 +168,7 @@ def cast_terrain(origin, dirs, waves, max_slope, t_max):
     return march(origin, dirs, _waves_height, (waves,), max_slope, t_max, 4000, 0.002, 0.0005)
 
 
-@nb.njit(cache=True)
+@nb.njit  # not cached: takes a jitted function (raycast docstring)
 def hit_solid(origin, d, centre, ax, rot, facets, nf, height, args):
     """Return (t, which) of a ray entering a solid above the surface Z = -height(x, y,
     args); (inf, -2) for a miss or an entry point buried under the ground."""
@@ -181,7 +188,7 @@ def cast_rocks(origin, dirs, shape, boxes, centres, axes, rots, facets, nfs, wav
                        depth, ids, which_out)
 
 
-@nb.njit(cache=True)
+@nb.njit  # not cached: takes a jitted function (raycast docstring)
 def _cast_rocks(origin, dirs, shape, boxes, centres, axes, rots, facets, nfs, height, args, depth, ids, which_out):
     h, w = shape
     full = np.zeros(centres.shape[0], np.int64)
