@@ -187,7 +187,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     cpts = state["cxyz"].values.astype(float)
     tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
     up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
-    border = frame_border(state)
+    border = frame_border(state) if tree is not None else None  # only the protrusion test needs it
     cands = []
     for k in range(state.sizes.get("cand", 0)):
         size = float(state["cand_size"].values[k])
