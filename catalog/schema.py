@@ -46,7 +46,7 @@ ROCK_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("site", pa.int32(), "ROVER_MOTION_COUNTER site index"),
     ("drive", pa.int32(), "ROVER_MOTION_COUNTER drive index"),
     ("acquired_at", _ts, "START_TIME of the product / capture time (UTC)"),
-    ("method", pa.string(), "small (image segment), image (grouped image rock, far field or image-only), large (range-based), oversize (TOF score)"),
+    ("method", pa.string(), "small (image segment), image (grouped image rock, far field or image-only), large (range-based), margin (image rock where stereo has no range, sized through the camera model), oversize (TOF score)"),
     ("image_only", pa.bool_(), "true when the scene had no usable XYZ: no metric sizes"),
     ("bbox_row_min", pa.int32(), "bounding box, image rows (px, inclusive)"),
     ("bbox_col_min", pa.int32(), "bounding box, image columns (px, inclusive)"),

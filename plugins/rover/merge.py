@@ -48,6 +48,13 @@ image alone (``image_rocks``, method ``image``) become candidates where no
 range or small candidate covers them, if their median height above the scene
 ground model is positive; the relief and range tests then apply as to any rock.
 
+An image candidate that stereo saw too little of (under ``MARGIN_MIN_SEEN`` of its
+pixels with XYZ: the left eye's first columns, the correlator's holes) is measured
+through the camera model instead (``margin.py``): cast on the ground plane fitted
+next to it (its rectangle grown until it holds ground points), it must lie within
+``max_range_m``, stand ``min_relief_m`` high and protrude like any rock (method
+``margin``).
+
 Image objects (small candidates and shadows) take the
 plane-fit stage's elevation test. An object standing significantly above its
 surroundings (z >= ``min_z``) is part of a rock — a lit face, or a self-shadowed
@@ -68,7 +75,9 @@ from scipy import ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from rockcat.camera import CAHV
 from rockcat.plugin import Stage
+from rockcat.plugins.rover.margin import silhouette_points
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
 from rockcat.plugins.rover.planefit import protrudes
@@ -213,6 +222,48 @@ def split_at_occlusions(labels: np.ndarray, rng: np.ndarray, p: MergeParams) -> 
     return out, parent
 
 
+def _local_ground(xyz: np.ndarray, scene_h: np.ndarray | None, scene_n: np.ndarray | None,
+                  big: tuple[slice, slice], p: MergeParams) -> np.ndarray | None:
+    """Return a rock's local ground plane (A, B, C) fitted to the XYZ points of its
+    expanded rectangle ``big`` (those the scene ground model calls ground, when there
+    are enough), refitted under the plane and moved to their median; None if too few."""
+    ground = xyz[big].reshape(-1, 3)
+    if scene_h is not None:  # the scene ground model says which points are ground
+        on_ground = (np.abs(scene_h[big]) <= p.ground_sigmas * scene_n[big]).ravel()
+        if on_ground.sum() >= p.min_points:
+            ground = ground[on_ground]
+    coef = fit_ground(ground, p.refits, p.min_points)
+    return None if coef is None else recentre(coef, ground)
+
+
+def _margin_rock(xyz: np.ndarray, scene_h: np.ndarray | None, scene_n: np.ndarray | None, camera: CAHV,
+                 mask: np.ndarray, sl: tuple[slice, slice], p: MergeParams) -> tuple | None:
+    """Return (relief m, range m, plane) of an image rock without XYZ measured through
+    the camera model on the ground next to it (``margin``), or None when no ground is
+    near enough or it fails the range, relief and protrusion tests. The rectangle
+    grows (``expand``, x2, x4) until it holds ground points."""
+    coef = None
+    for grow in (1, 2, 4):
+        coef = _local_ground(xyz, scene_h, scene_n, expanded_rect(sl, xyz.shape[:2], p.expand * grow), p)
+        if coef is not None:
+            break
+    if coef is None:
+        return None
+    rr, cc = np.nonzero(mask)
+    pts = silhouette_points(rr + sl[0].start, cc + sl[1].start, camera, coef)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) < 3:
+        return None
+    rng = float(np.linalg.norm(np.median(pts, axis=0) - np.asarray(camera.c)))
+    h = height_above(pts, coef)
+    relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
+    if rng > p.max_range_m or relief < p.min_relief_m:
+        return None
+    if p.min_top_aspect > 0 and not protrudes(h, pts, np.asarray(camera.c), p.min_top_aspect):
+        return None
+    return relief, rng, tuple(map(float, coef))
+
+
 def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice, slice]) -> bool:
     """Return True when the footprint's median height above the scene ground model is
     positive (or no model was made)."""
@@ -257,7 +308,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
     if scene_h is not None and p.trim_sigmas > 0:
         combined = trim_to_raised(combined, scene_h, scene_n, p)
-    centre = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+    camera = CAHV.from_dict(json.loads(state.attrs["camera"])) if "camera" in state.attrs else None
+    centre = np.asarray(camera.c) if camera is not None else np.zeros(3)
     cut_from: dict[int, int] = {}
     if has_xyz and p.occlusion_jump > 0:
         combined, cut_from = split_at_occlusions(combined, np.linalg.norm(xyz - centre, axis=-1), p)
@@ -283,6 +335,15 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         mask = combined[sl] == k
         pts = xyz[sl][mask]
         pts = pts[np.isfinite(pts).all(axis=1)]
+        if method != "large" and camera is not None and len(pts) < MARGIN_MIN_SEEN * mask.sum():
+            rock = _margin_rock(xyz, scene_h, scene_n, camera, mask, sl, p)  # stereo saw too little of it
+            if rock is not None:
+                keep_ids.append(k)
+                methods.append("margin")
+                reliefs.append(rock[0])
+                ranges.append(rock[1])
+                planes.append(rock[2])
+            continue
         if len(pts) < p.min_points:
             continue
         rng = float(np.linalg.norm(np.median(pts, axis=0) - centre))
@@ -292,16 +353,9 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
             continue  # a far range bump without an outline in the image: stereo noise
         if method == "image" and (rng <= p.image_check_m or not _above_ground(scene_h, mask, sl)):
             continue  # near range tells by itself; a rock is not below the ground
-        big = expanded_rect(sl, shape, p.expand)
-        ground = xyz[big].reshape(-1, 3)
-        if scene_h is not None:  # the scene ground model says which points are ground
-            on_ground = (np.abs(scene_h[big]) <= p.ground_sigmas * scene_n[big]).ravel()
-            if on_ground.sum() >= p.min_points:
-                ground = ground[on_ground]
-        coef = fit_ground(ground, p.refits, p.min_points)
+        coef = _local_ground(xyz, scene_h, scene_n, expanded_rect(sl, shape, p.expand), p)
         if coef is None:
             continue
-        coef = recentre(coef, ground)
         # the height difference inside the rock, its base included: footprint + a rim of
         # 10 % of its diameter (a trimmed footprint ends on the rock's flank)
         w = max(2, int(round(p.relief_rim * np.sqrt(4 * mask.sum() / np.pi))))
@@ -369,7 +423,7 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.14",
+    version="1.15",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

@@ -8,13 +8,19 @@ Metric measures with XYZ (points of the footprint, in the XYZ frame, Z down):
 * ``x_m, y_m, z_m`` — median of the rock's points; ``range_m`` — its distance from
   the camera centre.
 * ``width_m`` — horizontal extent across the line of sight: the points projected on
-  the horizontal direction perpendicular to the camera-to-rock azimuth, 98th minus
-  2nd percentile.
+  the horizontal direction perpendicular to the camera-to-rock azimuth, 99.5th minus
+  0.5th percentile (``extent_trim_pct``; until v1.1 the 98th minus the 2nd, which
+  measured a disc 0.9 x its diameter: matched rocks' widths were 10 % short at the
+  median on the synthetic sets, 3-4 % now).
 * ``length_m`` — the same along the line of sight (visible part only).
 * ``height_m`` — the 98th percentile of the points' perpendicular heights above the
   rock's local ground plane (fitted in the merge stage).
 * ``diameter_m`` = ``width_m``: from one viewpoint the across-track extent is the
   least biased planimetric size, so it is the size used for size-frequency work.
+
+A ``margin`` rock (no stereo range: merge method ``margin``) is measured the same way
+from its footprint cast through the camera model on the silhouette plane standing on
+its local ground (``margin.silhouette_points``).
 
 Horizontal means level: with the rover-to-site rotation in the label, points are
 rotated to the local-level frame first.
@@ -30,9 +36,11 @@ import xarray as xr
 from scipy import ndimage as ndi
 from skimage import measure
 
+from rockcat.camera import CAHV
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ellipse import fit_ellipse
 from rockcat.plugins.rover.ground import height_above
+from rockcat.plugins.rover.margin import silhouette_points
 
 
 @dataclass(frozen=True)
@@ -40,8 +48,8 @@ class ShapeParams:
     """Shape-analysis options."""
 
     max_vertices: int = field(default=256, metadata={"help": "boundary polygon vertices kept at most"})
-    low_pct: float = field(default=2.0, metadata={"help": "extent percentile, low end (robust to noise)"})
-    high_pct: float = field(default=98.0, metadata={"help": "extent percentile, high end"})
+    extent_trim_pct: float = field(default=0.5, metadata={"help": "width and length: percent of the points trimmed at each end"})
+    height_pct: float = field(default=98.0, metadata={"help": "height: this percentile of the points' heights above the ground"})
 
 
 def _boundary(mask: np.ndarray, max_vertices: int) -> tuple[np.ndarray, np.ndarray]:
@@ -65,6 +73,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else np.eye(3)
     centre = np.asarray(cam["c"]) if cam else np.zeros(3)
     planes = state["plane"].values if "plane" in state else np.full((n, 3), np.nan)
+    methods = state["method"].values if "method" in state else np.full(n, "", object)
     cols: dict[str, list] = {k: [] for k in (
         "bbox_row_min", "bbox_col_min", "bbox_row_max", "bbox_col_max", "area_px", "centroid_row",
         "centroid_col", "boundary_rows", "boundary_cols", "ellipse_row", "ellipse_col", "ellipse_a_px",
@@ -96,7 +105,10 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         cols["circularity"].append(e.eccentricity if e else nan)
         metric = [nan] * 8
         if xyz is not None:
-            pts = xyz[sl][mask]
+            if methods[k - 1] == "margin":  # no range: cast on the ground through the camera model
+                pts = silhouette_points(rr + sl[0].start, cc + sl[1].start, CAHV.from_dict(cam), planes[k - 1])
+            else:
+                pts = xyz[sl][mask]
             pts = pts[np.isfinite(pts).all(axis=1)]
             if len(pts) >= 3:
                 med = np.median(pts, axis=0)
@@ -105,11 +117,12 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
                 az = np.arctan2(los[1], los[0])
                 across = lev[:, 0] * -np.sin(az) + lev[:, 1] * np.cos(az)
                 along = lev[:, 0] * np.cos(az) + lev[:, 1] * np.sin(az)
-                width = float(np.percentile(across, p.high_pct) - np.percentile(across, p.low_pct))
-                length = float(np.percentile(along, p.high_pct) - np.percentile(along, p.low_pct))
+                lo, hi = p.extent_trim_pct, 100.0 - p.extent_trim_pct
+                width = float(np.percentile(across, hi) - np.percentile(across, lo))
+                length = float(np.percentile(along, hi) - np.percentile(along, lo))
                 height = nan
                 if np.all(np.isfinite(planes[k - 1])):
-                    height = float(np.percentile(height_above(pts, planes[k - 1]), p.high_pct))
+                    height = float(np.percentile(height_above(pts, planes[k - 1]), p.height_pct))
                 ratio = width / height if height and height > 0 else nan
                 metric = [float(med[0]), float(med[1]), float(med[2]), width, length, height, ratio, width]
         for name, v in zip(("x_m", "y_m", "z_m", "width_m", "length_m", "height_m", "width_height_ratio", "diameter_m"), metric):
@@ -126,7 +139,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-shape",
     slot="rover/shape",
-    version="1.0",
+    version="1.1",
     params=ShapeParams,
     run=run,
     doc="Fitzgibbon ellipse (angularity, eccentricity), footprint polygon, metric width/height",
