@@ -48,9 +48,9 @@ def silhouette_points(rows: np.ndarray, cols: np.ndarray, camera: CAHV, plane: n
     cols = np.asarray(cols)
     c = np.asarray(camera.c, float)
     a, b, cc = (float(x) for x in plane)
-    g_normal = np.array([a, b, -1.0])  # the ground: g_normal . x = -C
-    g_normal /= np.linalg.norm(g_normal)
-    g_offset = -cc / np.linalg.norm([a, b, -1.0])
+    norm = float(np.linalg.norm([a, b, -1.0]))
+    g_normal = np.array([a, b, -1.0]) / norm  # the ground, upward normal: g_normal . x = -C / norm
+    g_offset = -cc / norm
     nan = np.full((rows.size, 3), np.nan)
     order = np.lexsort((-rows, cols))  # per column, its lowest pixel first
     first = np.r_[True, cols[order][1:] != cols[order][:-1]]
