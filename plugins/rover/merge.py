@@ -84,6 +84,13 @@ from rockcat.plugins.rover.planefit import protrudes
 from rockcat.plugins.rover.regions import image_gradient, relabel_sequential
 
 
+#: Stereo saw too little of a footprint with XYZ on fewer than this share of its pixels:
+#: an image candidate that little seen is measured through the camera model (``margin``),
+#: and a segment that little seen does not complete a rock into the margin (a far-field
+#: segment mostly beyond the correlator's reach says nothing of one rock's outline).
+MARGIN_MIN_SEEN = 0.2
+
+
 @dataclass(frozen=True)
 class MergeParams:
     """Candidate tests (Di et al. defaults; ``min_z`` and ``max_overlap`` ours)."""
@@ -254,12 +261,13 @@ def _margin_rock(xyz: np.ndarray, scene_h: np.ndarray | None, scene_n: np.ndarra
     pts = pts[np.isfinite(pts).all(axis=1)]
     if len(pts) < 3:
         return None
-    rng = float(np.linalg.norm(np.median(pts, axis=0) - np.asarray(camera.c)))
+    centre = np.asarray(camera.c)
+    rng = float(np.linalg.norm(np.median(pts, axis=0) - centre))
     h = height_above(pts, coef)
     relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
     if rng > p.max_range_m or relief < p.min_relief_m:
         return None
-    if p.min_top_aspect > 0 and not protrudes(h, pts, np.asarray(camera.c), p.min_top_aspect):
+    if p.min_top_aspect > 0 and not protrudes(h, pts, centre, p.min_top_aspect):
         return None
     return relief, rng, tuple(map(float, coef))
 
@@ -387,11 +395,6 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         range_m=(("rock",), np.asarray(ranges, float), {"units": "m"}),
         plane=(("rock", "abc"), np.asarray(planes, float).reshape(-1, 3)),
     )
-
-
-#: A segment completes a rock only when at least this share of it has XYZ: a far-field
-#: segment mostly beyond the correlator's reach says nothing of one rock's outline.
-MARGIN_MIN_SEEN = 0.2
 
 
 def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.ndarray, sky: np.ndarray,

@@ -69,9 +69,9 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     rocks = state["rocks"].values
     n = int(rocks.max())
     xyz = state["xyz"].values if "xyz" in state else None
-    cam = json.loads(state.attrs["camera"]) if "camera" in state.attrs else None
+    model = CAHV.from_dict(json.loads(state.attrs["camera"])) if "camera" in state.attrs else None
     level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else np.eye(3)
-    centre = np.asarray(cam["c"]) if cam else np.zeros(3)
+    centre = np.asarray(model.c) if model else np.zeros(3)
     planes = state["plane"].values if "plane" in state else np.full((n, 3), np.nan)
     methods = state["method"].values if "method" in state else np.full(n, "", object)
     cols: dict[str, list] = {k: [] for k in (
@@ -105,8 +105,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         cols["circularity"].append(e.eccentricity if e else nan)
         metric = [nan] * 8
         if xyz is not None:
-            if methods[k - 1] == "margin":  # no range: cast on the ground through the camera model
-                pts = silhouette_points(rr + sl[0].start, cc + sl[1].start, CAHV.from_dict(cam), planes[k - 1])
+            if methods[k - 1] == "margin" and model is not None:  # no range: cast through the camera model
+                pts = silhouette_points(rr + sl[0].start, cc + sl[1].start, model, planes[k - 1])
             else:
                 pts = xyz[sl][mask]
             pts = pts[np.isfinite(pts).all(axis=1)]
