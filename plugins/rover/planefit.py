@@ -54,7 +54,12 @@ Beyond the paper, each documented and switchable:
   component there is dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
   ridge) or when its top (95th percentile height) is under ``min_top_aspect`` times
   its width across the line of sight (a swell: rocks stand about half their diameter
-  high, Golombek et al. 2003).
+  high, Golombek et al. 2003). The window is 0.85 m (17 ground cells) since v1.14
+  (1 m, i.e. 21 cells of 1.05 m, before): smaller windows follow the soil's
+  undulations between rocks, which with 1.05 m windows stood 2-4 cm above the model as
+  sheets that joined rocks into one detection; 0.55-0.65 m windows start to stand on
+  the rocks, and 0.85 m already loses a few rocks over 0.4 m (README, docs/quality.md
+  session 12).
 
 Scenes without XYZ pass through unchanged.
 """
@@ -91,7 +96,7 @@ class PlaneFitParams:
     corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
     min_top_aspect: float = field(default=0.2, metadata={"help": "ground-model rock: top >= this x its width"})
-    ground_window_m: float = field(default=1.0, metadata={"help": "scene ground model: window side (m); 0 off"})
+    ground_window_m: float = field(default=0.85, metadata={"help": "scene ground model: window side (m, whole ground cells); 0 off"})
     ground_step_m: float = field(default=0.25, metadata={"help": "scene ground model: node spacing (m)"})
     ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
     ground_max_range_m: float = field(default=40.0, metadata={"help": "scene ground model: points farther are not modelled (m)"})
@@ -349,7 +354,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.13",
+    version="1.14",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
