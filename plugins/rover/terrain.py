@@ -240,7 +240,9 @@ def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_
     so a stray point kilometres away must not size the grid).
 
     ``xyz`` is (rows, cols, 3) in metres, Z down; ``camera_c`` the camera centre in the
-    same frame (for ranges). Returns a :class:`GroundModel`.
+    same frame (for ranges); ``window_m`` is the side of a node's square, taken as the
+    nearest odd number of ``cell_m`` cells (1 m: 21 cells; the plane-fit stage passes
+    its ``ground_window_m``, 0.85 m: 17 cells). Returns a :class:`GroundModel`.
     """
     shape = use.shape
     rng = np.linalg.norm(np.asarray(xyz, np.float64) - np.asarray(camera_c, float), axis=-1)
@@ -257,7 +259,7 @@ def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_
     sx, sy, sz, cnt = _cells(xyz64, use, x0, y0, cell_m, nx, ny)
     per_step = max(int(round(step_m / cell_m)), 1)
     step = per_step * cell_m
-    half = max(int(round(window_m / cell_m / 2)), 1)
+    half = max(int(round((window_m / cell_m - 1) / 2)), 1)  # the square: 2 half + 1 cells
     n_iy = (ny - 1) // per_step + 2
     n_ix = (nx - 1) // per_step + 2
     planes = _node_planes(sx, sy, sz, cnt, per_step, half, n_iy, n_ix, refits, min_cells)
