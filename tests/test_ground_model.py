@@ -44,6 +44,31 @@ def test_ground_and_noise_under_a_dense_rock_field():
     assert 0.003 < np.nanmedian(gm.noise_m) < 0.006  # the injected 4 mm, not the rocks' spread
 
 
+def _boulder(side: float):
+    """The tilted ground of ``_field`` with one flat-topped boulder, ``side`` metres
+    square and 0.25 m high, at X = 5 m, Y = 0; returns (xyz, boulder mask)."""
+    n = 600
+    rows, cols = np.mgrid[0:n, 0:n]
+    x = 2.0 + 6.0 * rows / n
+    y = -3.0 + 6.0 * cols / n
+    box = (np.abs(x - 5.0) < side / 2) & (np.abs(y) < side / 2)
+    z = -(0.15 * x - 0.08 * y) - 0.25 * box + np.random.default_rng(1).normal(0, 0.003, x.shape)
+    return np.stack([x, y, z], -1).astype(np.float32), box
+
+
+def test_the_coarse_scale_keeps_a_boulder_wider_than_the_fine_window():
+    # a 0.9 m boulder fills the 0.85 m windows around it: one scale stands the ground
+    # on it and halves its top; the 1.55 m scale takes over where the fine ground rises
+    # more than 5 cm above it
+    xyz, box = _boulder(0.9)
+    one = ground_model(xyz, np.ones(box.shape, bool), np.array([0.0, 0.0, -1.5]), coarse_window_m=0.0)
+    two = ground_model(xyz, np.ones(box.shape, bool), np.array([0.0, 0.0, -1.5]))
+    assert (one.height_m[box] > 0.2).mean() < 0.6
+    assert (two.height_m[box] > 0.2).mean() > 0.99
+    assert abs(np.nanmedian(two.height_m[box]) - 0.25 / np.sqrt(1 + 0.15**2 + 0.08**2)) < 0.01
+    assert abs(np.nanmedian(two.height_m[~box])) < 0.002
+
+
 def test_no_points_no_model():
     xyz = np.full((20, 20, 3), np.nan, np.float32)
     gm = ground_model(xyz, np.ones((20, 20), bool), np.zeros(3))

@@ -58,8 +58,11 @@ Beyond the paper, each documented and switchable:
   (1 m, i.e. 21 cells of 1.05 m, before): smaller windows follow the soil's
   undulations between rocks, which with 1.05 m windows stood 2-4 cm above the model as
   sheets that joined rocks into one detection; 0.55-0.65 m windows start to stand on
-  the rocks, and 0.85 m already loses a few rocks over 0.4 m (README, docs/quality.md
-  session 12).
+  the rocks, and 0.85 m alone loses a few rocks over 0.4 m (README, docs/quality.md
+  session 12). Since v1.15 a second, coarse model (``ground_coarse_window_m``, 1.55 m:
+  31 cells) takes over wherever the fine ground stands more than
+  ``ground_max_rise_m`` (5 cm, the merge stage's minimum relief) above it — there the
+  fine window stands on a boulder (docs/quality.md session 13).
 
 Scenes without XYZ pass through unchanged.
 """
@@ -97,6 +100,8 @@ class PlaneFitParams:
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
     min_top_aspect: float = field(default=0.2, metadata={"help": "ground-model rock: top >= this x its width"})
     ground_window_m: float = field(default=0.85, metadata={"help": "scene ground model: window side (m, whole ground cells); 0 off"})
+    ground_coarse_window_m: float = field(default=1.55, metadata={"help": "scene ground model: coarse window side (m, whole ground cells); 0 one scale"})
+    ground_max_rise_m: float = field(default=0.05, metadata={"help": "scene ground model: fine ground at most this above the coarse (m)"})
     ground_step_m: float = field(default=0.25, metadata={"help": "scene ground model: node spacing (m)"})
     ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
     ground_max_range_m: float = field(default=40.0, metadata={"help": "scene ground model: points farther are not modelled (m)"})
@@ -310,7 +315,8 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     model = {}
     if p.ground_window_m > 0:
         gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
-                          p.refits, min_cells=p.min_points, max_range_m=p.ground_max_range_m)
+                          p.refits, min_cells=p.min_points, max_range_m=p.ground_max_range_m,
+                          coarse_window_m=p.ground_coarse_window_m, max_rise_m=p.ground_max_rise_m)
         found += list(_scene_ground(xyz, excluded, camera_c, gm, shape, p))
         model = {
             "scene_height_m": (("y", "x"), gm.height_m, {"units": "m", "description": "height above the scene ground model"}),
@@ -354,7 +360,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.14",
+    version="1.15",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

@@ -16,10 +16,17 @@ ground that way. This module models the ground everywhere, in the ground's own u
    is the lowest dense level even where a field of touching rocks covers more than
    half of a window, where a median is not. Windows several times larger than a rock keep
    rocks a minority of the cells, and the planes follow slopes window by window.
-3. **Heights.** Every pixel's height above the ground is its perpendicular distance
+3. **Two scales.** A window under about twice a rock's width lets the ground level
+   stand on the rock; a window large enough for every rock cuts across the soil's
+   undulations between rocks. So a second, coarser set of planes (``coarse_window_m``)
+   is fitted on the same nodes, and wherever the fine ground stands more than
+   ``max_rise_m`` above the coarse one — a rock's minimum relief (Di et al.'s 5 cm)
+   — the node takes the coarse plane: the fine model follows the soil, the coarse
+   one keeps the boulders.
+4. **Heights.** Every pixel's height above the ground is its perpendicular distance
    to each of the four surrounding nodes' planes, blended bilinearly in X-Y, so the
    ground surface is continuous.
-4. **Noise.** Stereo range error grows with range; the scene's own noise is measured
+5. **Noise.** Stereo range error grows with range; the scene's own noise is measured
    per range bin from the ground's lower side — 1.4826 x the median depth of the
    heights below their mode, since rocks only ever lie above the ground — smoothed
    over three bins.
@@ -232,17 +239,37 @@ def _noise_by_range(height: np.ndarray, rng: np.ndarray, bin_m: float, min_px: i
     return noise
 
 
-def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_m: float = 1.0,
+def _half_cells(window_m: float, cell_m: float) -> int:
+    """Cells either side of a node: the window is the nearest odd number of cells."""
+    return max(int(round((window_m / cell_m - 1) / 2)), 1)
+
+
+def _keep_boulders(planes: np.ndarray, coarse: np.ndarray, x0: float, y0: float, step: float,
+                   max_rise_m: float) -> None:
+    """Give the coarse plane to every node (in place) whose fine ground level stands
+    more than ``max_rise_m`` above the coarse one at the node (Z down)."""
+    n_iy, n_ix = planes.shape[:2]
+    y, x = np.meshgrid(y0 + step * np.arange(n_iy), x0 + step * np.arange(n_ix), indexing="ij")
+    z_fine = planes[..., 0] * x + planes[..., 1] * y + planes[..., 2]
+    z_coarse = coarse[..., 0] * x + coarse[..., 1] * y + coarse[..., 2]
+    on = (planes[..., 3] > 0) & (coarse[..., 3] > 0) & (z_coarse - z_fine > max_rise_m)
+    planes[on] = coarse[on]
+
+
+def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_m: float = 0.85,
                  step_m: float = 0.25, cell_m: float = 0.05, refits: int = 3, min_cells: int = 30,
-                 noise_bin_m: float = 1.0, max_range_m: float = 40.0) -> GroundModel:
+                 noise_bin_m: float = 1.0, max_range_m: float = 40.0, coarse_window_m: float = 1.55,
+                 max_rise_m: float = 0.05) -> GroundModel:
     """Model the ground under every pixel of ``use`` within ``max_range_m`` of the
     camera (see the module docstring; the cells cover the points' X-Y bounding box,
     so a stray point kilometres away must not size the grid).
 
     ``xyz`` is (rows, cols, 3) in metres, Z down; ``camera_c`` the camera centre in the
     same frame (for ranges); ``window_m`` is the side of a node's square, taken as the
-    nearest odd number of ``cell_m`` cells (1 m: 21 cells; the plane-fit stage passes
-    its ``ground_window_m``, 0.85 m: 17 cells). Returns a :class:`GroundModel`.
+    nearest odd number of ``cell_m`` cells (0.85 m: 17 cells), ``coarse_window_m`` the
+    coarse one's (1.55 m: 31 cells; 0: one scale) and ``max_rise_m`` how far the fine
+    ground may stand above the coarse (metres); the defaults are the plane-fit
+    stage's. Returns a :class:`GroundModel`.
     """
     shape = use.shape
     rng = np.linalg.norm(np.asarray(xyz, np.float64) - np.asarray(camera_c, float), axis=-1)
@@ -259,10 +286,13 @@ def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_
     sx, sy, sz, cnt = _cells(xyz64, use, x0, y0, cell_m, nx, ny)
     per_step = max(int(round(step_m / cell_m)), 1)
     step = per_step * cell_m
-    half = max(int(round((window_m / cell_m - 1) / 2)), 1)  # the square: 2 half + 1 cells
     n_iy = (ny - 1) // per_step + 2
     n_ix = (nx - 1) // per_step + 2
-    planes = _node_planes(sx, sy, sz, cnt, per_step, half, n_iy, n_ix, refits, min_cells)
+    planes = _node_planes(sx, sy, sz, cnt, per_step, _half_cells(window_m, cell_m), n_iy, n_ix, refits, min_cells)
+    if coarse_window_m > 0:
+        coarse = _node_planes(sx, sy, sz, cnt, per_step, _half_cells(coarse_window_m, cell_m), n_iy, n_ix,
+                              refits, min_cells)
+        _keep_boulders(planes, coarse, x0, y0, step, max_rise_m)
     height = _heights(xyz64, use, planes, x0, y0, step)
     noise = _noise_by_range(height, rng, noise_bin_m, min_px=200)
     return GroundModel(height, noise)
