@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rockcat.plugins.rover.terrain import _half_sample_mode, ground_model
+from rockcat.plugins.rover.terrain import _half_sample_mode, _noise_by_range, ground_model
 
 
 def test_half_sample_mode_finds_the_ground_under_a_majority_of_rocks():
@@ -12,6 +12,18 @@ def test_half_sample_mode_finds_the_ground_under_a_majority_of_rocks():
     x = np.concatenate([ground, rocks])
     assert abs(_half_sample_mode(x)) < 0.003
     assert np.median(x) > 0.03  # a median would sit on the rocks
+
+
+def test_noise_counts_the_model_standing_above_a_bins_ground():
+    # heights are thresholded against the model's datum (0): where a range bin's ground
+    # lies 1 cm under it, that misfit is error too and the noise reads about 1.5 cm;
+    # where the ground lies above the datum, the noise is the spread below that ground
+    rng = np.random.default_rng(2)
+    ranges = np.full(5000, 3.5)
+    under = _noise_by_range(rng.normal(-0.01, 0.004, 5000), ranges, 1.0, 200)
+    over = _noise_by_range(rng.normal(0.01, 0.004, 5000), ranges, 1.0, 200)
+    assert 0.012 < np.median(under) < 0.018
+    assert 0.003 < np.median(over) < 0.005
 
 
 def _field(cover: float, noise: float, seed: int = 0):

@@ -62,7 +62,9 @@ Beyond the paper, each documented and switchable:
   session 12). Since v1.15 a second, coarse model (``ground_coarse_window_m``, 1.55 m:
   31 cells) takes over wherever the fine ground stands more than
   ``ground_max_rise_m`` (5 cm, the merge stage's minimum relief) above it — there the
-  fine window stands on a boulder (docs/quality.md session 13).
+  fine window stands on a boulder (docs/quality.md session 13). Since v1.16 the
+  model's noise is measured below the higher of a range bin's ground mode and the
+  model's datum.
 
 Scenes without XYZ pass through unchanged.
 """
@@ -360,7 +362,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.15",
+    version="1.16",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",

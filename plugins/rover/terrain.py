@@ -28,8 +28,8 @@ ground that way. This module models the ground everywhere, in the ground's own u
    ground surface is continuous.
 5. **Noise.** Stereo range error grows with range; the scene's own noise is measured
    per range bin from the ground's lower side — 1.4826 x the median depth of the
-   heights below their mode, since rocks only ever lie above the ground — smoothed
-   over three bins.
+   heights below their mode (or below the model's datum, where the mode lies under
+   it), since rocks only ever lie above the ground — smoothed over three bins.
 
 Returns heights in metres (positive above the ground, NaN where there is no XYZ or
 no fitted plane) and the noise in metres per pixel.
@@ -209,9 +209,16 @@ def _heights(xyz, use, planes, x0, y0, step):
     return out
 
 
+def _ground_level(h: np.ndarray) -> float:
+    """The ground level of a range bin's heights above the model (m): their ground mode,
+    or the model's own datum (0) where the mode lies under it — noise measured below
+    a level under the ground the thresholds apply to would miss part of its spread."""
+    return max(0.0, float(_ground_mode(h)))
+
+
 def _noise_by_range(height: np.ndarray, rng: np.ndarray, bin_m: float, min_px: int) -> np.ndarray:
-    """Per-pixel noise (m): per range bin, the heights' spread below their mode (the
-    ground level), smoothed over three bins; bins with too few pixels take the
+    """Per-pixel noise (m): per range bin, the heights' spread below the ground level
+    (``_ground_level``), smoothed over three bins; bins with too few pixels take the
     nearest measured bin's value."""
     ok = np.isfinite(height) & np.isfinite(rng)
     noise = np.full(height.shape, np.nan, np.float32)
@@ -227,9 +234,9 @@ def _noise_by_range(height: np.ndarray, rng: np.ndarray, bin_m: float, min_px: i
     for k in range(nb_):
         seg = hs[edges[k]:edges[k + 1]]
         if seg.size >= min_px:
-            sig[k] = _lower_sigma(seg, _ground_mode(seg))
+            sig[k] = _lower_sigma(seg, _ground_level(seg))
     if np.isnan(sig).all():
-        sig[:] = _lower_sigma(hv, _ground_mode(hv))
+        sig[:] = _lower_sigma(hv, _ground_level(hv))
     idx = np.arange(nb_)
     good = ~np.isnan(sig)
     sig = np.interp(idx, idx[good], sig[good])
