@@ -26,15 +26,21 @@ def test_noise_counts_the_model_standing_above_a_bins_ground():
     assert 0.003 < np.median(over) < 0.005
 
 
-def _field(cover: float, noise: float, seed: int = 0):
-    """A 6 m x 6 m tilted ground (Z down) seen as a 600 x 600 XYZ grid, with square
-    rocks 0.1-0.3 m high covering about ``cover`` of it."""
-    rng = np.random.default_rng(seed)
-    n = 600
+def _tilted_ground(n: int = 600):
+    """X, Y and Z (m, Z down) of a 6 m x 6 m ground tilted by 0.15 and 0.08, seen as an
+    n x n grid."""
     rows, cols = np.mgrid[0:n, 0:n]
     x = 2.0 + 6.0 * rows / n
     y = -3.0 + 6.0 * cols / n
-    z = -(0.15 * x - 0.08 * y)
+    return x, y, -(0.15 * x - 0.08 * y)
+
+
+def _field(cover: float, noise: float, seed: int = 0):
+    """The tilted ground as a 600 x 600 XYZ grid, with square rocks 0.1-0.3 m high
+    covering about ``cover`` of it."""
+    rng = np.random.default_rng(seed)
+    n = 600
+    x, y, z = _tilted_ground(n)
     rock = np.zeros((n, n), bool)
     lift = np.zeros((n, n))
     while rock.mean() < cover:
@@ -57,14 +63,11 @@ def test_ground_and_noise_under_a_dense_rock_field():
 
 
 def _boulder(side: float):
-    """The tilted ground of ``_field`` with one flat-topped boulder, ``side`` metres
-    square and 0.25 m high, at X = 5 m, Y = 0; returns (xyz, boulder mask)."""
-    n = 600
-    rows, cols = np.mgrid[0:n, 0:n]
-    x = 2.0 + 6.0 * rows / n
-    y = -3.0 + 6.0 * cols / n
+    """The tilted ground with one flat-topped boulder, ``side`` metres square and
+    0.25 m high, at X = 5 m, Y = 0, and 3 mm noise; returns (xyz, boulder mask)."""
+    x, y, z = _tilted_ground()
     box = (np.abs(x - 5.0) < side / 2) & (np.abs(y) < side / 2)
-    z = -(0.15 * x - 0.08 * y) - 0.25 * box + np.random.default_rng(1).normal(0, 0.003, x.shape)
+    z = z - 0.25 * box + np.random.default_rng(1).normal(0, 0.003, x.shape)
     return np.stack([x, y, z], -1).astype(np.float32), box
 
 
