@@ -54,17 +54,12 @@ Beyond the paper, each documented and switchable:
   component there is dropped when its metric extent exceeds ``max_rock_m`` (a ground-model failure on a
   ridge) or when its top (95th percentile height) is under ``min_top_aspect`` times
   its width across the line of sight (a swell: rocks stand about half their diameter
-  high, Golombek et al. 2003). The window is 0.85 m (17 ground cells) since v1.14
-  (1 m, i.e. 21 cells of 1.05 m, before): smaller windows follow the soil's
-  undulations between rocks, which with 1.05 m windows stood 2-4 cm above the model as
-  sheets that joined rocks into one detection; 0.55-0.65 m windows start to stand on
-  the rocks, and 0.85 m alone loses a few rocks over 0.4 m (README, docs/quality.md
-  session 12). Since v1.15 a second, coarse model (``ground_coarse_window_m``, 1.55 m:
-  31 cells) takes over wherever the fine ground stands more than
-  ``ground_max_rise_m`` (5 cm, the merge stage's minimum relief) above it — there the
-  fine window stands on a boulder (docs/quality.md session 13). Since v1.16 the
-  model's noise is measured below the higher of a range bin's ground mode and the
-  model's datum.
+  high, Golombek et al. 2003). The model has two scales (``terrain`` explains them):
+  ``ground_window_m`` squares of 0.85 m follow the soil between rocks, and
+  ``ground_coarse_window_m`` squares of 1.55 m take over where the fine ground stands
+  more than ``ground_max_rise_m`` (5 cm, the merge stage's minimum relief) above the
+  coarse one, i.e. on a boulder. The window sizes were measured in sessions 12 and 13
+  (README, docs/quality.md).
 
 Scenes without XYZ pass through unchanged.
 """
