@@ -106,6 +106,10 @@ class PlaneFitParams:
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
     split_prominence: float = field(default=0.5, metadata={"help": "touching split: peaks rise this x the detection threshold"})
     dip_fraction: float = field(default=0.25, metadata={"help": "touching split: saddle dips this x the lower peak"})
+    core_levels: int = field(default=7, metadata={"help": "rock core: levels from the threshold to core_max_fraction x the top (0: off)"})
+    core_max_fraction: float = field(default=0.65, metadata={"help": "rock core: highest level, x the component's top"})
+    core_gain: float = field(default=1.1, metadata={"help": "rock core: a level set must protrude this x more compactly"})
+    core_max_share: float = field(default=0.7, metadata={"help": "rock core: at most this share of the component"})
 
 
 def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: int,
@@ -178,6 +182,56 @@ def protrudes(heights: np.ndarray, pts: np.ndarray, camera_c: np.ndarray, min_to
     diameter high, Golombek et al. 2003; a swell or a ridge does not)."""
     span = across_extent(pts, camera_c)
     return span <= max_width_m and float(np.percentile(heights, 95)) >= min_top_aspect * span
+
+
+def protruding_core(rr: np.ndarray, cc: np.ndarray, h: np.ndarray, xyz: np.ndarray, camera_c: np.ndarray,
+                    base_m: float, p: "PlaneFitParams") -> tuple[np.ndarray, np.ndarray]:
+    """Return the pixels (rows, cols) of a rock component's most compact protrusion:
+    the component itself, or the level set above one of ``core_levels`` heights from
+    ``base_m`` (its detection threshold, m) up to ``core_max_fraction`` x its top that
+    holds its highest pixel, at most ``core_max_share`` of it, and whose top rises
+    above that level at least ``core_gain`` x more steeply, for its width across the
+    line of sight, than the best lower choice — grown back by 1 px inside the
+    component. ``h`` is the height map (m) and ``xyz`` the points (m) of the image.
+
+    A rock standing on a gentle swell of soil that the ground model does not follow
+    (or on soil lifted by correlated stereo noise) makes one raised component whose
+    width is the swell's; above the swell's level only the rock remains, as wide as
+    itself and nearly as high. A rock alone is most compact from its base (the rise
+    of a dome or a block above a level falls faster than its width), so it stays whole.
+    """
+    hv = h[rr, cc]
+    top = float(np.percentile(hv, 95))
+    levels = np.linspace(base_m, p.core_max_fraction * top, p.core_levels + 1)[1:]
+    if p.core_levels <= 0 or levels.size == 0 or levels[-1] <= base_m:
+        return rr, cc
+    r0, c0 = int(rr.min()), int(cc.min())
+    box = np.full((int(rr.max()) - r0 + 1, int(cc.max()) - c0 + 1), -np.inf)
+    box[rr - r0, cc - c0] = hv
+    comp = np.isfinite(box)
+    peak = np.unravel_index(int(np.argmax(box)), box.shape)
+
+    def steepness(mask: np.ndarray, level: float) -> float:
+        yy, xx = np.nonzero(mask)
+        pts = xyz[yy + r0, xx + c0]
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) < 5:
+            return -np.inf
+        return (float(np.percentile(box[mask], 95)) - level) / max(across_extent(pts, camera_c), 1e-3)
+
+    best, core = steepness(comp, 0.0), None
+    for level in levels:
+        lab, _ = ndi.label(comp & (box > level), structure=np.ones((3, 3)))
+        m = lab == lab[peak]
+        if lab[peak] == 0 or m.sum() < p.min_component_px:
+            break
+        s = steepness(m, float(level))
+        if s > p.core_gain * best and m.sum() <= p.core_max_share * comp.sum():
+            best, core = s, m
+    if core is None:
+        return rr, cc
+    yy, xx = np.nonzero(ndi.binary_dilation(core, mask=comp))
+    return yy + r0, xx + c0
 
 
 @nb.njit(cache=True)
@@ -283,6 +337,7 @@ def _scene_ground(xyz, excluded, camera_c, gm: GroundModel, shape, p):
         pts = xyz[rr, cc]
         pts = pts[np.isfinite(pts).all(axis=1)]
         if protrudes(h[rr, cc], pts, camera_c, p.min_top_aspect, p.max_rock_m):  # else a ridge or a swell
+            rr, cc = protruding_core(rr, cc, h, xyz, camera_c, float(np.median(thresh[rr, cc])), p)
             yield full, rr, cc, h
 
 
@@ -357,7 +412,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.16",
+    version="1.17",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
