@@ -60,6 +60,13 @@ Beyond the paper, each documented and switchable:
   more than ``ground_max_rise_m`` (5 cm, the merge stage's minimum relief) above the
   coarse one, i.e. on a boulder. The window sizes were measured in sessions 12 and 13
   (README, docs/quality.md).
+* ``core_levels`` — a model component that passes is cut to its most compact
+  protrusion (``protruding_core``): a rock on a swell of soil the model does not
+  follow rises above the swell more steeply for its width than the swell does, so the
+  component is sliced at levels up to ``core_max_fraction`` of its top and the level
+  set holding its highest pixel with the steepest rise (by ``core_gain`` over lower
+  ones, at most ``core_max_share`` of the component) is kept. A rock alone stays
+  whole (measured in session 14, docs/quality.md).
 
 Scenes without XYZ pass through unchanged.
 """
