@@ -282,12 +282,20 @@ def _above_ground(scene_h: np.ndarray | None, mask: np.ndarray, sl: tuple[slice,
     return bool(h.size) and float(np.median(h)) > 0.0
 
 
+def outline_band(mask: np.ndarray, width: int) -> np.ndarray:
+    """Return the pixels within ``width`` px of the outline of ``mask`` (bool), on both
+    sides. Where ``mask`` reaches the edge of the array (the image border: the box
+    around a rock is grown by 8 px elsewhere) the border cuts the rock, there is no
+    outline there, and the band leaves it out."""
+    return ndi.binary_dilation(mask, iterations=width) & ~ndi.binary_erosion(mask, iterations=width, border_value=1)
+
+
 def edge_contrast(grad: np.ndarray, labels: np.ndarray, k: int, sl: tuple[slice, slice]) -> float:
     """Return the image edge contrast of rock ``k`` (dimensionless; see the module docstring):
     rim gradient (75th percentile within 2 px of the outline) / median gradient 4-8 px outside."""
     box = tuple(slice(max(s.start - 8, 0), min(s.stop + 8, n)) for s, n in zip(sl, labels.shape))
     m = labels[box] == k
-    rim = ndi.binary_dilation(m, iterations=2) & ~ndi.binary_erosion(m, iterations=2)
+    rim = outline_band(m, 2)
     ring = ndi.binary_dilation(m, iterations=8) & ~ndi.binary_dilation(m, iterations=4)
     g = grad[box]
     if not ring.any() or not rim.any():
@@ -426,7 +434,7 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.15",
+    version="1.16",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

@@ -10,8 +10,11 @@ scene kind and size bin, for steep-terrain scenes and touching rocks separately,
 for the rocks at least 0.05 m tall — the paper's own definition of a rock, its merge
 dropping candidates of less height difference — and for the rocks seen by at least
 50 pixels — the paper's minimum region, under which a rock cannot be a segment of its
-own (every unmatched detection counts as a false positive in both) — with the median
-relative width and height errors of matched rocks.
+own (every unmatched detection counts as a false positive in both) — and for the rocks
+the image border cuts (a rock at the top border of a downward-looking frame shows
+only its base and front face: range sees little relief; false positives are not
+counted there, as for touching rocks) — with the median relative width and height
+errors of matched rocks.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ MIN_HEIGHT_M = 0.05  # Di et al.'s own cut: candidates with less height differen
 TALL = "rocks >= 0.05 m tall"
 MIN_SEEN_PX = 50  # Di et al.'s minimum region: a rock seen by fewer pixels is no mean-shift region of its own
 SEEN = "rocks seen by >= 50 px"
+BORDER = "rocks cut by the image border"
 
 
 @dataclass
@@ -141,6 +145,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
         matched_d = {p[1]: p[0] for p in pairs}
         in_domain = {i: r["width_m"] >= min_width_m and r["range_m"] <= max_range_m for i, r in rocks_t.items()}
         seen_px = np.bincount(inst.ravel(), minlength=n_t + 1)
+        on_border = set(np.unique(np.concatenate([inst[0], inst[-1], inst[:, 0], inst[:, -1]])).tolist())
         scene_t = Tally()
         for i, r in rocks_t.items():
             if not in_domain[i]:
@@ -154,6 +159,8 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
                 keys.append(f"{mode}/{TALL}")
             if seen_px[i] >= MIN_SEEN_PX:
                 keys.append(f"{mode}/{SEEN}")
+            if i in on_border:
+                keys.append(f"{mode}/{BORDER}")
             one = Tally()
             if i in matched_t:
                 one.tp = 1
@@ -196,13 +203,13 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
 
 def format_report(rep: dict) -> str:
     """Return the report as an aligned text table."""
-    lines = [f"{'rover subset':34s} {'TP':>5s} {'FP':>5s} {'FN':>5s} {'prec':>6s} {'rec':>6s} {'F1':>6s} {'w err':>6s} {'h err':>6s}"]
+    lines = [f"{'rover subset':40s} {'TP':>5s} {'FP':>5s} {'FN':>5s} {'prec':>6s} {'rec':>6s} {'F1':>6s} {'w err':>6s} {'h err':>6s}"]
     fmt = lambda v: f"{v:6.3f}" if isinstance(v, float) else f"{'-':>6s}"  # noqa: E731
     for k, v in rep["rover"].items():
-        lines.append(f"{k:34s} {v['tp']:5d} {v['fp']:5d} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
+        lines.append(f"{k:40s} {v['tp']:5d} {v['fp']:5d} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
                      f"{fmt(v['f1'])} {fmt(v['median_width_rel_err'])} {fmt(v['median_height_rel_err'])}")
     for k, v in (rep.get("tof") or {}).items():
         if isinstance(v, dict) and "tp" in v:
-            lines.append(f"tof/{k:30s} {v['tp']:5d} {v['fp']:5d} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
+            lines.append(f"tof/{k:36s} {v['tp']:5d} {v['fp']:5d} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
                          f"{fmt(v['f1'])} {fmt(v.get('median_dim_rel_err'))} {'':>6s}")
     return "\n".join(lines)
