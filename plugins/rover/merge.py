@@ -32,6 +32,13 @@ diameter high, Golombek et al. 2003) — next to large boulders the scene model 
 sit a few centimetres low, and a targeted plane then leaves a wide low sheet of
 soil that passes the 5 cm relief cut.
 
+A rock the top border of the frame cuts (a downward-looking view: its top lies
+beyond the border) shows only its base and front face, so its visible relief and
+top understate it. Such a candidate takes, instead of the relief and protrusion
+tests, the steepness of its face (``cut_min_slope``, plane-fit's ``front_slope``):
+a rock's front face rises about as much as it runs or more, a swell of soil a few
+hundredths.
+
 Touching rocks that one hides part of the other meet at an occluding edge, where
 the range jumps between neighbouring pixels while the heights may not dip at all;
 candidates are split there (``split_at_occlusions``).
@@ -80,7 +87,7 @@ from rockcat.plugin import Stage
 from rockcat.plugins.rover.margin import silhouette_points
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, height_above, recentre
-from rockcat.plugins.rover.planefit import protrudes
+from rockcat.plugins.rover.planefit import front_slope, protrudes
 from rockcat.plugins.rover.regions import image_gradient, relabel_sequential
 
 
@@ -103,6 +110,7 @@ class MergeParams:
     trim_min_m: float = field(default=0.02, metadata={"help": "trim: raised means at least this above the scene ground (m)"})
     trim_keep: float = field(default=0.2, metadata={"help": "trim: only when at least this share of the footprint is raised"})
     min_top_aspect: float = field(default=0.2, metadata={"help": "rock top >= this x its width across the line of sight (0: off)"})
+    cut_min_slope: float = field(default=0.25, metadata={"help": "cut by the top border: face rise per horizontal run instead of the relief and swell tests (0: off)"})
     occlusion_jump: float = field(default=0.01, metadata={"help": "split where neighbours' ranges differ by this x range (0: off)"})
     occlusion_min_m: float = field(default=0.03, metadata={"help": "occlusion split: range jump at least (m)"})
     occlusion_max_m: float = field(default=20.0, metadata={"help": "occlusion split: candidates up to this range (m)"})
@@ -290,6 +298,11 @@ def outline_band(mask: np.ndarray, width: int) -> np.ndarray:
     return ndi.binary_dilation(mask, iterations=width) & ~ndi.binary_erosion(mask, iterations=width, border_value=1)
 
 
+def _cut_rock(mask, sl, scene_h, xyz, centre, p) -> bool:
+    rr, cc = np.nonzero(mask)
+    return front_slope(rr + sl[0].start, cc + sl[1].start, scene_h, xyz, centre) >= p.cut_min_slope
+
+
 def edge_contrast(grad: np.ndarray, labels: np.ndarray, k: int, sl: tuple[slice, slice]) -> float:
     """Return the image edge contrast of rock ``k`` (dimensionless; see the module docstring):
     rim gradient (75th percentile within 2 px of the outline) / median gradient 4-8 px outside."""
@@ -380,9 +393,10 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         rim_pts = xyz[rim_sl][rim]
         h = height_above(rim_pts[np.isfinite(rim_pts).all(axis=1)], coef)
         relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
-        if relief < p.min_relief_m:
+        cut = p.cut_min_slope > 0 and sl[0].start == 0 and scene_h is not None and _cut_rock(mask, sl, scene_h, xyz, centre, p)
+        if relief < p.min_relief_m and not cut:
             continue
-        if p.min_top_aspect > 0 and not protrudes(height_above(pts, coef), pts, centre, p.min_top_aspect):
+        if p.min_top_aspect > 0 and not cut and not protrudes(height_above(pts, coef), pts, centre, p.min_top_aspect):
             continue  # a low sheet (soil the local plane missed), not a rock
         keep_ids.append(k)
         methods.append(method)
@@ -434,7 +448,7 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.16",
+    version="1.17",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",

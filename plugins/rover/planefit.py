@@ -60,6 +60,11 @@ Beyond the paper, each documented and switchable:
   more than ``ground_max_rise_m`` (5 cm, the merge stage's minimum relief) above the
   coarse one, i.e. on a boulder. The window sizes were measured in sessions 12 and 13
   (README, docs/quality.md).
+* ``cut_min_slope`` — a model component that the top border of the image cuts (a
+  downward-looking view: the rock's top lies beyond the border) shows only a rock's
+  base and front face, low for its width; it is kept when that face is steep
+  (``front_slope``: rise per horizontal run, median over columns, at least 0.25 —
+  14 degrees; a rock's face stands at 45 degrees or more, a swell of soil at a few).
 * ``core_levels`` — a model component that passes is cut to its most compact
   protrusion (``protruding_core``): a rock on a swell of soil the model does not
   follow rises above the swell more steeply for its width than the swell does, so the
@@ -113,6 +118,7 @@ class PlaneFitParams:
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
     split_prominence: float = field(default=0.5, metadata={"help": "touching split: peaks rise this x the detection threshold"})
     dip_fraction: float = field(default=0.25, metadata={"help": "touching split: saddle dips this x the lower peak"})
+    cut_min_slope: float = field(default=0.25, metadata={"help": "a component cut by the top border: its face rises at least this per horizontal run (0: off)"})
     core_levels: int = field(default=7, metadata={"help": "rock core: levels from the threshold to core_max_fraction x the top (0: off)"})
     core_max_fraction: float = field(default=0.65, metadata={"help": "rock core: highest level, x the component's top"})
     core_gain: float = field(default=1.1, metadata={"help": "rock core: a level set must protrude this x more compactly"})
@@ -189,6 +195,29 @@ def protrudes(heights: np.ndarray, pts: np.ndarray, camera_c: np.ndarray, min_to
     diameter high, Golombek et al. 2003; a swell or a ridge does not)."""
     span = across_extent(pts, camera_c)
     return span <= max_width_m and float(np.percentile(heights, 95)) >= min_top_aspect * span
+
+
+def front_slope(rr: np.ndarray, cc: np.ndarray, h: np.ndarray, xyz: np.ndarray, camera_c: np.ndarray) -> float:
+    """Return the median over image columns of a component's rise per horizontal run
+    (dimensionless, m / m) between its lowest and its highest row in each column: the
+    steepness of the face the camera sees (a rock's front face: about 1 or more; a
+    swell of soil: a few hundredths). Columns of fewer than 3 pixels are left out; 0
+    when none is left."""
+    order = np.lexsort((rr, cc))
+    rr, cc = rr[order], cc[order]
+    start = np.r_[0, np.nonzero(np.diff(cc))[0] + 1]
+    stop = np.r_[start[1:], cc.size]
+    keep = stop - start >= 3
+    if not keep.any():
+        return 0.0
+    top, bot = start[keep], stop[keep] - 1  # highest row (smallest index) first
+    rise = h[rr[top], cc[top]] - h[rr[bot], cc[bot]]
+    d = np.hypot(xyz[rr, cc, 0] - camera_c[0], xyz[rr, cc, 1] - camera_c[1])
+    run = np.abs(d[top] - d[bot])
+    ok = np.isfinite(rise) & np.isfinite(run)
+    if not ok.any():
+        return 0.0
+    return float(np.median(rise[ok] / np.maximum(run[ok], 1e-3)))
 
 
 def protruding_core(rr: np.ndarray, cc: np.ndarray, h: np.ndarray, xyz: np.ndarray, camera_c: np.ndarray,
@@ -346,6 +375,9 @@ def _scene_ground(xyz, excluded, camera_c, gm: GroundModel, shape, p):
         if protrudes(h[rr, cc], pts, camera_c, p.min_top_aspect, p.max_rock_m):  # else a ridge or a swell
             rr, cc = protruding_core(rr, cc, h, xyz, camera_c, float(np.median(thresh[rr, cc])), p)
             yield full, rr, cc, h
+        elif (p.cut_min_slope > 0 and rr.min() == 0 and across_extent(pts, camera_c) <= p.max_rock_m
+              and front_slope(rr, cc, h, xyz, camera_c) >= p.cut_min_slope):
+            yield full, rr, cc, h  # cut by the top border: its top is out of view
 
 
 def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
@@ -419,7 +451,7 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-plane-fit",
     slot="rover/plane-fit",
-    version="1.17",
+    version="1.18",
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
