@@ -14,6 +14,9 @@ Version history (evolve only by adding nullable columns, and bump the version):
   guessed, the TOF intensity rule swapped for other sensor units), and
   ``area_by_range_m2`` and ``coverage_bands`` (the imaged area and the coverage cells
   by 1 m band of range from the camera, for a size-frequency analysis within a range).
+* 5 — ``rocks`` gains ``at_image_border``: the footprint touches the border of the
+  image (rover) or of the frame (TOF), so the rock continues out of view and its
+  sizes are those of its visible part.
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -27,7 +30,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -57,6 +60,7 @@ ROCK_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("centroid_col", pa.float64(), "footprint centroid column (px)"),
     ("boundary_rows", _f32_list, "footprint outline, rows of a closed polygon (px)"),
     ("boundary_cols", _f32_list, "footprint outline, columns of a closed polygon (px)"),
+    ("at_image_border", pa.bool_(), "the footprint touches the image's (TOF: the frame's) border: the rock continues out of view, its sizes are those of the visible part (lower bounds)"),
     ("point_indices", pa.list_(pa.int32()), "TOF: row-major indices into the raw organized frame"),
     ("x_m", pa.float64(), "3D centroid x in `frame` (m)"),
     ("y_m", pa.float64(), "3D centroid y in `frame` (m)"),

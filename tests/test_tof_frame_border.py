@@ -5,7 +5,7 @@ same points of an unorganized one from their view directions alone."""
 import numpy as np
 import xarray as xr
 
-from rockcat.plugins.tof.classify import frame_border, view_border
+from rockcat.plugins.tof.frame_border import frame_border, view_border
 from rockcat.synth.tof import render_frame
 
 

@@ -66,6 +66,9 @@ def test_rows_have_point_indices_into_the_raw_frame(mound_frames):
     assert np.all(state["length_m"].values >= state["width_m"].values)
     assert np.all(state["width_m"].values >= state["height_m"].values)
     assert np.all(state["volume_m3"].values > 0)
+    for idx, cut in zip(state["point_indices"].values, state["at_image_border"].values):
+        r, c = np.asarray(idx) // 176, np.asarray(idx) % 176
+        assert cut == bool(np.isin(r, (0, 143)).any() or np.isin(c, (0, 175)).any())
 
 
 def test_boulders_are_placed_in_the_capture_world_frame(mound_frames):

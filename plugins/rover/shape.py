@@ -18,6 +18,9 @@ Metric measures with XYZ (points of the footprint, in the XYZ frame, Z down):
 * ``diameter_m`` = ``width_m``: from one viewpoint the across-track extent is the
   least biased planimetric size, so it is the size used for size-frequency work.
 
+``at_image_border`` — the footprint touches the image border: the rock continues out
+of view, and its sizes are those of its visible part.
+
 A ``margin`` rock (no stereo range: merge method ``margin``) is measured the same way
 from its footprint cast through the camera model on the silhouette plane standing on
 its local ground (``margin.silhouette_points``).
@@ -76,7 +79,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     methods = state["method"].values if "method" in state else np.full(n, "", object)
     cols: dict[str, list] = {k: [] for k in (
         "bbox_row_min", "bbox_col_min", "bbox_row_max", "bbox_col_max", "area_px", "centroid_row",
-        "centroid_col", "boundary_rows", "boundary_cols", "ellipse_row", "ellipse_col", "ellipse_a_px",
+        "centroid_col", "boundary_rows", "boundary_cols", "at_image_border", "ellipse_row", "ellipse_col", "ellipse_a_px",
         "ellipse_b_px", "ellipse_theta_deg", "angularity", "circularity", "x_m", "y_m", "z_m",
         "width_m", "length_m", "height_m", "width_height_ratio", "diameter_m")}
     nan = float("nan")
@@ -95,6 +98,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         bc += sl[1].start
         cols["boundary_rows"].append(br)
         cols["boundary_cols"].append(bc)
+        cols["at_image_border"].append(sl[0].start == 0 or sl[1].start == 0 or sl[0].stop == rocks.shape[0]
+                                       or sl[1].stop == rocks.shape[1])
         e = fit_ellipse(bc, br) if br.size >= 6 else None
         cols["ellipse_row"].append(e.y0 if e else nan)
         cols["ellipse_col"].append(e.x0 if e else nan)
@@ -139,7 +144,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-shape",
     slot="rover/shape",
-    version="1.1",
+    version="1.2",
     params=ShapeParams,
     run=run,
     doc="Fitzgibbon ellipse (angularity, eccentricity), footprint polygon, metric width/height",

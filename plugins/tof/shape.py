@@ -31,6 +31,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.shape import _boundary
+from rockcat.plugins.tof.frame_border import view_border
 from rockcat.plugins.tof.neighbours import pairs_within
 
 
@@ -116,7 +117,9 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     cols: dict[str, list] = {c: [] for c in (
         "point_indices", "x_m", "y_m", "z_m", "range_m", "length_m", "width_m", "height_m", "diameter_m",
         "volume_m3", "area_px", "bbox_row_min", "bbox_col_min", "bbox_row_max", "bbox_col_max", "centroid_row",
-        "centroid_col", "boundary_rows", "boundary_cols", "feature_size_m", "score", "method")}
+        "centroid_col", "boundary_rows", "boundary_cols", "at_image_border", "feature_size_m", "score", "method")}
+    # the frame's border: its outer pixels, or an unorganized frame's field-of-view rectangle
+    edge = None if height > 1 else view_border(xyz)
     for b in range(1, k + 1):
         sel = point_label == b
         P = xyz[sel]
@@ -138,6 +141,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
                         ("bbox_row_min", int(r0)), ("bbox_col_min", int(c0)), ("bbox_row_max", int(r1)),
                         ("bbox_col_max", int(c1)), ("centroid_row", float(rows.mean())), ("centroid_col", float(cols_.mean())),
                         ("boundary_rows", br + r0), ("boundary_cols", bc + c0),
+                        ("at_image_border", bool(edge[sel].any()) if edge is not None
+                         else bool(r0 == 0 or c0 == 0 or r1 == height - 1 or c1 == width - 1)),
                         ("feature_size_m", float(state["boulder_size"].values[b - 1])),
                         ("score", float(state["boulder_score"].values[b - 1])), ("method", "oversize")):
             cols[name].append(v)
@@ -146,11 +151,13 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         if name in ("point_indices", "boundary_rows", "boundary_cols", "method"):
             arr = np.empty(k, dtype=object)
             arr[:] = vals if k else []
+        elif name == "at_image_border":
+            arr = np.asarray(vals, bool)
         else:
             arr = np.asarray(vals, float if name not in ("area_px",) else np.int64)
         out[name] = (("rock",), arr)
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.2", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.3", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")
