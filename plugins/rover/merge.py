@@ -60,7 +60,10 @@ pixels with XYZ: the left eye's first columns, the correlator's holes) is measur
 through the camera model instead (``margin.py``): cast on the ground plane fitted
 next to it (its rectangle grown until it holds ground points), it must lie within
 ``max_range_m``, stand ``min_relief_m`` high and protrude like any rock (method
-``margin``).
+``margin``). A margin rock that is the rest of a rock whose part with XYZ a
+range-based footprint took (the two meet along the coverage edge, and that footprint
+lies mostly in the margin rock's image candidate) is joined into it
+(``join_across_margin``).
 
 Image objects (small candidates and shadows) take the
 plane-fit stage's elevation test. An object standing significantly above its
@@ -110,6 +113,7 @@ class MergeParams:
     trim_min_m: float = field(default=0.02, metadata={"help": "trim: raised means at least this above the scene ground (m)"})
     trim_keep: float = field(default=0.2, metadata={"help": "trim: only when at least this share of the footprint is raised"})
     min_top_aspect: float = field(default=0.2, metadata={"help": "rock top >= this x its width across the line of sight (0: off)"})
+    join_margin: bool = field(default=True, metadata={"help": "join a margin rock into the rock with XYZ its image candidate lost to range"})
     cut_min_slope: float = field(default=0.25, metadata={"help": "cut by the top border: face rise per horizontal run instead of the relief and swell tests (0: off)"})
     occlusion_jump: float = field(default=0.01, metadata={"help": "split where neighbours' ranges differ by this x range (0: off)"})
     occlusion_min_m: float = field(default=0.03, metadata={"help": "occlusion split: range jump at least (m)"})
@@ -323,6 +327,11 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     large = state["large_cand"].values
     small = _image_candidates(state, p)
     shape = large.shape
+    # the image candidates before range takes its pixels (for joining margin rocks)
+    source = small
+    if "image_rocks" in state:
+        img0 = state["image_rocks"].values
+        source = np.where(small > 0, small, np.where(img0 > 0, img0 + int(small.max()), 0))
     # range wins: image candidates mostly covered by range-based ones are dropped
     small = _where_free(small, large > 0, p.max_overlap)
     n_large = int(large.max())
@@ -406,6 +415,13 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     lut = np.zeros(int(combined.max()) + 1, np.int32)
     lut[np.asarray(keep_ids, int)] = np.arange(1, len(keep_ids) + 1, dtype=np.int32)
     rocks = lut[combined]
+    if has_xyz and p.join_margin and "margin" in methods:
+        into = join_across_margin(rocks, np.isfinite(xyz).all(axis=-1), np.asarray(methods) == "margin", source)
+        kept = np.nonzero(into[1:] == np.arange(1, into.size))[0]  # rocks not joined into another
+        renum = np.zeros(into.size, np.int32)
+        renum[kept + 1] = np.arange(1, kept.size + 1, dtype=np.int32)
+        rocks = renum[into[rocks]]
+        methods, reliefs, ranges, planes = ([v[i] for i in kept] for v in (methods, reliefs, ranges, planes))
     if has_xyz and p.margin_share > 0 and "segments" in state:
         sky = state["sky"].values.astype(bool) if "sky" in state else np.zeros(shape, bool)
         rocks = complete_into_margin(rocks, state["segments"].values, np.isfinite(xyz).all(axis=-1), sky,
@@ -417,6 +433,52 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         range_m=(("rock",), np.asarray(ranges, float), {"units": "m"}),
         plane=(("rock", "abc"), np.asarray(planes, float).reshape(-1, 3)),
     )
+
+
+def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.ndarray, source: np.ndarray,
+                       min_contacts: int = 3) -> np.ndarray:
+    """Return, per rock label (index 0 unused), the label it is joined into.
+
+    Range wins where candidates overlap, so an image candidate (``source``: labels
+    before range took its pixels) that crosses the edge of the XYZ coverage loses its
+    part with XYZ to a range-based footprint, and what is left in the margin becomes a
+    rock of its own (``is_margin``, per rock 1..k): one rock reported as two, cut
+    along the coverage edge. A margin rock is joined into the rock it meets most along
+    that edge when they meet there for at least half of their contacts, for
+    ``min_contacts`` pixels and for half of the margin rock's own outline on the edge,
+    and when that rock lies mostly (half its pixels) in the margin rock's image
+    candidate — so a soil footprint beside a whole rock does not take it. Every other
+    rock maps to itself."""
+    k = int(rocks.max())
+    into = np.arange(k + 1)
+    if k == 0:
+        return into
+    a = np.concatenate([rocks[:, :-1].ravel(), rocks[:-1, :].ravel()]).astype(np.int64)
+    b = np.concatenate([rocks[:, 1:].ravel(), rocks[1:, :].ravel()]).astype(np.int64)
+    edge = np.concatenate([(has_xyz[:, :-1] != has_xyz[:, 1:]).ravel(), (has_xyz[:-1, :] != has_xyz[1:, :]).ravel()])
+    marg = np.r_[False, np.asarray(is_margin, bool)]
+    sel = (a > 0) & (b > 0) & (a != b) & (marg[a] != marg[b])
+    m = np.where(marg[a[sel]], a[sel], b[sel])
+    o = np.where(marg[a[sel]], b[sel], a[sel])
+    key = m * (k + 1) + o
+    total = np.bincount(key, minlength=(k + 1) ** 2).reshape(k + 1, k + 1)
+    on_edge = np.bincount(key, weights=edge[sel], minlength=(k + 1) ** 2).reshape(k + 1, k + 1)
+    # per margin rock, its contacts along the coverage edge with anything (rock or not)
+    em = np.concatenate([np.where(marg[a] & edge, a, 0), np.where(marg[b] & edge, b, 0)])
+    edge_len = np.bincount(em[em > 0], minlength=k + 1)
+    for r in np.nonzero(marg)[0]:
+        j = int(np.argmax(on_edge[r]))
+        if not (on_edge[r, j] >= min_contacts and on_edge[r, j] >= 0.5 * total[r, j]
+                and on_edge[r, j] >= 0.5 * edge_len[r]):
+            continue
+        mine = source[rocks == r]
+        mine = mine[mine > 0]
+        if mine.size == 0:
+            continue
+        c = np.bincount(mine).argmax()  # the image candidate the margin rock came from
+        if np.mean(source[rocks == j] == c) >= 0.5:  # and the other rock is mostly its rest
+            into[r] = j
+    return into
 
 
 def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.ndarray, sky: np.ndarray,
@@ -448,7 +510,7 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.17",
+    version="1.18",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
