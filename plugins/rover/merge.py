@@ -302,7 +302,10 @@ def outline_band(mask: np.ndarray, width: int) -> np.ndarray:
     return ndi.binary_dilation(mask, iterations=width) & ~ndi.binary_erosion(mask, iterations=width, border_value=1)
 
 
-def _cut_rock(mask, sl, scene_h, xyz, centre, p) -> bool:
+def _cut_rock(mask: np.ndarray, sl: tuple[slice, slice], scene_h: np.ndarray, xyz: np.ndarray,
+              centre: np.ndarray, p: MergeParams) -> bool:
+    """Return True when the candidate ``mask`` (in the box ``sl``), which the top border
+    cuts, has a face as steep as a rock's (plane-fit's ``front_slope`` >= ``cut_min_slope``)."""
     rr, cc = np.nonzero(mask)
     return front_slope(rr + sl[0].start, cc + sl[1].start, scene_h, xyz, centre) >= p.cut_min_slope
 
@@ -466,17 +469,18 @@ def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.nda
     # per margin rock, its contacts along the coverage edge with anything (rock or not)
     em = np.concatenate([np.where(marg[a] & edge, a, 0), np.where(marg[b] & edge, b, 0)])
     edge_len = np.bincount(em[em > 0], minlength=k + 1)
+    boxes = ndi.find_objects(rocks)
     for r in np.nonzero(marg)[0]:
         j = int(np.argmax(on_edge[r]))
         if not (on_edge[r, j] >= min_contacts and on_edge[r, j] >= 0.5 * total[r, j]
                 and on_edge[r, j] >= 0.5 * edge_len[r]):
             continue
-        mine = source[rocks == r]
+        mine = source[boxes[r - 1]][rocks[boxes[r - 1]] == r]
         mine = mine[mine > 0]
         if mine.size == 0:
             continue
         c = np.bincount(mine).argmax()  # the image candidate the margin rock came from
-        if np.mean(source[rocks == j] == c) >= 0.5:  # and the other rock is mostly its rest
+        if np.mean(source[boxes[j - 1]][rocks[boxes[j - 1]] == j] == c) >= 0.5:  # the other is mostly its rest
             into[r] = j
     return into
 
