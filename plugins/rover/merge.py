@@ -99,6 +99,7 @@ from rockcat.plugins.rover.regions import image_gradient, relabel_sequential
 #: and a segment that little seen does not complete a rock into the margin (a far-field
 #: segment mostly beyond the correlator's reach says nothing of one rock's outline).
 MARGIN_MIN_SEEN = 0.2
+NEAR_MAX_GROWTH = 3  # a near rock takes at most this x its area from one segment stereo barely saw
 
 
 @dataclass(frozen=True)
@@ -427,8 +428,9 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         methods, reliefs, ranges, planes = ([v[i] for i in kept] for v in (methods, reliefs, ranges, planes))
     if has_xyz and p.margin_share > 0 and "segments" in state:
         sky = state["sky"].values.astype(bool) if "sky" in state else np.zeros(shape, bool)
+        near = np.r_[False, np.asarray(ranges, float) <= p.image_check_m]
         rocks = complete_into_margin(rocks, state["segments"].values, np.isfinite(xyz).all(axis=-1), sky,
-                                     p.margin_share)
+                                     p.margin_share, near)
     return state.assign(
         rocks=(("y", "x"), rocks, {"description": "final rock labels"}),
         method=(("rock",), np.asarray(methods, dtype=object)),
@@ -486,14 +488,17 @@ def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.nda
 
 
 def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.ndarray, sky: np.ndarray,
-                         share: float) -> np.ndarray:
+                         share: float, near: np.ndarray) -> np.ndarray:
     """Return ``rocks`` (labels) completed into the ground without XYZ: a mean-shift
     segment of which at least ``share`` of the pixels with XYZ belong to one rock adds
     its pixels without XYZ (not sky, not another rock's) to that rock, when at least
-    ``MARGIN_MIN_SEEN`` of the segment has XYZ. Where stereo has
-    no match — the left eye's first columns, which the right eye does not see, holes
-    of the correlator — a rock's range footprint stops at the margin while the image
-    still outlines it."""
+    ``MARGIN_MIN_SEEN`` of the segment has XYZ — or, for a rock ``near`` (per label
+    0..k, bool: within the range where range tells by itself), when the segment's
+    pixels without XYZ are at most ``NEAR_MAX_GROWTH`` x the rock's area. Where stereo has no match — the left eye's first
+    columns, which the right eye does not see, holes of the correlator — a rock's
+    range footprint stops at the margin while the image still outlines it; in the far
+    field a segment mostly beyond the correlator's reach says nothing of one rock's
+    outline, near the camera a segment mostly in the left margin does."""
     margin = ~has_xyz & ~sky
     if not margin.any() or not rocks.any():
         return rocks
@@ -504,8 +509,11 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
     order = np.argsort(count, kind="stable")  # per segment, its largest rock last (wins)
     owner = np.zeros(with_xyz.size, np.int64)
     ps, pr = pairs[order] // base, pairs[order] % base
-    seen = with_xyz >= MARGIN_MIN_SEEN * np.bincount(segments.ravel(), minlength=with_xyz.size)
-    own = (count[order] >= share * with_xyz[ps]) & seen[ps]
+    size = np.bincount(segments.ravel(), minlength=with_xyz.size)
+    seen = with_xyz >= MARGIN_MIN_SEEN * size
+    area = np.bincount(rocks.ravel(), minlength=base)
+    # a near rock also takes a segment that stereo saw less of, unless that would swamp it
+    own = (count[order] >= share * with_xyz[ps]) & (seen[ps] | (near[pr] & (size[ps] - with_xyz[ps] <= NEAR_MAX_GROWTH * area[pr])))
     owner[ps[own]] = pr[own]
     add = margin & (rocks == 0) & (owner[segments] > 0)
     return np.where(add, owner[segments], rocks).astype(rocks.dtype)
@@ -514,7 +522,7 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.18",
+    version="1.19",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
