@@ -39,3 +39,12 @@ def test_rocks_meeting_away_from_the_edge_stay_apart():
     rocks[20:30, 0:30] = 2  # a rock reaching into the margin: they meet across rows
     into = join_across_margin(rocks, HAS_XYZ, np.array([True, False]), source)
     assert into.tolist() == [0, 1, 2]
+
+
+def test_a_margin_rock_that_meets_no_rock_stays_itself():
+    rocks = np.zeros((H, W), np.int32)
+    rocks[10:30, 0:10] = 1
+    rocks[40:50, 30:40] = 2
+    source = (rocks > 0).astype(np.int32)
+    into = join_across_margin(rocks, HAS_XYZ, np.array([True, False]), source)
+    assert into.tolist() == [0, 1, 2]

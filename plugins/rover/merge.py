@@ -406,11 +406,13 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         rim_pts = xyz[rim_sl][rim]
         h = height_above(rim_pts[np.isfinite(rim_pts).all(axis=1)], coef)
         relief = float(np.percentile(h, 100 - p.relief_percentile) - np.percentile(h, p.relief_percentile))
-        cut = p.cut_min_slope > 0 and sl[0].start == 0 and scene_h is not None and _cut_rock(mask, sl, scene_h, xyz, centre, p)
-        if relief < p.min_relief_m and not cut:
+        # too little relief, or a low sheet (soil the local plane missed), is no rock —
+        # unless the top border cuts it and its face is as steep as a rock's
+        low = relief < p.min_relief_m or (
+            p.min_top_aspect > 0 and not protrudes(height_above(pts, coef), pts, centre, p.min_top_aspect))
+        if low and not (p.cut_min_slope > 0 and sl[0].start == 0 and scene_h is not None
+                        and _cut_rock(mask, sl, scene_h, xyz, centre, p)):
             continue
-        if p.min_top_aspect > 0 and not cut and not protrudes(height_above(pts, coef), pts, centre, p.min_top_aspect):
-            continue  # a low sheet (soil the local plane missed), not a rock
         keep_ids.append(k)
         methods.append(method)
         reliefs.append(relief)
@@ -419,8 +421,9 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     lut = np.zeros(int(combined.max()) + 1, np.int32)
     lut[np.asarray(keep_ids, int)] = np.arange(1, len(keep_ids) + 1, dtype=np.int32)
     rocks = lut[combined]
+    has_pts = np.isfinite(xyz).all(axis=-1) if has_xyz else None  # pixels with XYZ
     if has_xyz and p.join_margin and "margin" in methods:
-        into = join_across_margin(rocks, np.isfinite(xyz).all(axis=-1), np.asarray(methods) == "margin", source)
+        into = join_across_margin(rocks, has_pts, np.asarray(methods) == "margin", source)
         kept = np.nonzero(into[1:] == np.arange(1, into.size))[0]  # rocks not joined into another
         renum = np.zeros(into.size, np.int32)
         renum[kept + 1] = np.arange(1, kept.size + 1, dtype=np.int32)
@@ -429,7 +432,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     if has_xyz and p.margin_share > 0 and "segments" in state:
         sky = state["sky"].values.astype(bool) if "sky" in state else np.zeros(shape, bool)
         near = np.r_[False, np.asarray(ranges, float) <= p.image_check_m]
-        rocks = complete_into_margin(rocks, state["segments"].values, np.isfinite(xyz).all(axis=-1), sky,
+        rocks = complete_into_margin(rocks, state["segments"].values, has_pts, sky,
                                      p.margin_share, near)
     return state.assign(
         rocks=(("y", "x"), rocks, {"description": "final rock labels"}),
@@ -465,17 +468,21 @@ def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.nda
     sel = (a > 0) & (b > 0) & (a != b) & (marg[a] != marg[b])
     m = np.where(marg[a[sel]], a[sel], b[sel])
     o = np.where(marg[a[sel]], b[sel], a[sel])
-    key = m * (k + 1) + o
-    total = np.bincount(key, minlength=(k + 1) ** 2).reshape(k + 1, k + 1)
-    on_edge = np.bincount(key, weights=edge[sel], minlength=(k + 1) ** 2).reshape(k + 1, k + 1)
+    if not sel.any():
+        return into
+    pair, inv = np.unique(m * (k + 1) + o, return_inverse=True)  # (margin rock, other rock) pairs that meet
+    total = np.bincount(inv)
+    on_edge = np.bincount(inv, weights=edge[sel])
+    pm, po = pair // (k + 1), pair % (k + 1)
     # per margin rock, its contacts along the coverage edge with anything (rock or not)
     em = np.concatenate([np.where(marg[a] & edge, a, 0), np.where(marg[b] & edge, b, 0)])
     edge_len = np.bincount(em[em > 0], minlength=k + 1)
     boxes = ndi.find_objects(rocks)
-    for r in np.nonzero(marg)[0]:
-        j = int(np.argmax(on_edge[r]))
-        if not (on_edge[r, j] >= min_contacts and on_edge[r, j] >= 0.5 * total[r, j]
-                and on_edge[r, j] >= 0.5 * edge_len[r]):
+    order = np.lexsort((po, -on_edge, pm))  # per margin rock, the rock it meets most on the edge first
+    best = order[np.r_[True, pm[order][1:] != pm[order][:-1]]]
+    for i in best:
+        r, j = int(pm[i]), int(po[i])
+        if not (on_edge[i] >= min_contacts and on_edge[i] >= 0.5 * total[i] and on_edge[i] >= 0.5 * edge_len[r]):
             continue
         mine = source[boxes[r - 1]][rocks[boxes[r - 1]] == r]
         mine = mine[mine > 0]
