@@ -119,3 +119,22 @@ def test_a_ring_cut_by_the_frame_keeps_the_piles_up():
     pts, members, up = _plane_with_dome(0.2)
     assert protrusion(pts, members, cKDTree(pts), 0.15, up, at_border=True) == protrusion(pts, members, cKDTree(pts), 0.15, up)
 
+
+
+def test_the_pile_plane_is_a_height_plane_even_on_a_thin_band():
+    """A ring reduced to a 10 cm band across a 30-degree slope, with 0.2 m bumps along it
+    (a neighbour's face): a PCA plane of such a band stands on edge (its least variance
+    lies across the band); the height plane h = a x + b y + c follows the slope."""
+    from rockcat.plugins.tof.classify import height_plane
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 1.0, 400)
+    y = rng.uniform(0, 0.1, 400)
+    slope = np.radians(30)
+    z = y * np.tan(slope) + 0.2 * np.abs(np.sin(3 * np.pi * x))
+    _, n = height_plane(np.column_stack([x, y, z]), np.array([0.0, 0.0, 1.0]))
+    truth = np.array([0.0, -np.sin(slope), np.cos(slope)])
+    assert np.degrees(np.arccos(n @ truth)) < 10
+    c = np.column_stack([x, y, z]).mean(axis=0)
+    _, _, vt = np.linalg.svd(np.column_stack([x, y, z]) - c, full_matrices=False)
+    assert abs(vt[2] @ np.array([0.0, 0.0, 1.0])) < 0.5  # the PCA normal: more than 60 deg off

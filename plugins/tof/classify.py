@@ -8,8 +8,9 @@ mostly (``max_overlap``) on already claimed points is the same boulder again.
 
 Beyond the paper, on by default: a boulder stands out of the pile. The pile around a
 candidate is the lower envelope of the coarse points within ``ring_m`` outside it: a
-least-squares plane (normal toward the pile's up), refitted three times to the ring
-points on or under it, so that a neighbouring boulder in the ring does not lift it
+least-squares height plane in the frame of the pile's up (Z = AX + BY + C, as Di et
+al. fit the ground; a PCA plane of a ring that is a thin band stood on edge),
+refitted three times to the ring points on or under it, so that a neighbouring boulder in the ring does not lift it
 (Di et al.'s ground-plane refit, applied to the pile). The rise is the 95th
 percentile of the candidate's heights above that plane. Where the candidate touches
 the border of an organized frame and its ring reaches less than half way round it
@@ -21,13 +22,16 @@ the rectangle of its points' view directions (``view_border``). A candidate risi
 less than ``min_protrusion_m`` is a cluster of cobbles on a crest, which is convex at
 the feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x the smallest
 oversize boulder, 0.4 m), clears the cobble clusters of the synthetic piles (up to
-0.145 m above the envelope); set it to 0.4 x your oversize size. A candidate rising
+0.159 m above the envelope over 48 frames); set it to 0.4 x your oversize size. A candidate rising
 less than ``min_rise_ratio`` (0.25) x its largest visible extent is a sheet of pile
 surface the watershed ran over, not a compact fragment (the rover merge's
 ``min_top_aspect`` is the same test). The other way round, a convex candidate (mean
 score > 0) rising at least ``accept_protrusion_m`` (0.18 m) passes the 1 sigma test: a
 nearly flush boulder's exposed cap is less curved than the pile's cobbles, but no
-cobble cluster stands that far out (0: the paper's test alone).
+cobble cluster stands that far out (0: the paper's test alone). Candidates passing
+the paper's test claim their points first (feature sizes largest first); those
+accepted by protrusion alone come after, the largest first, so that a piece of a
+boulder found at a larger feature size does not claim it before the whole.
 
 Optional, off by default: a candidate whose visible part is a sheet — its
 smallest principal extent under ``min_flatness`` of its largest — is rejected. Pile
@@ -89,7 +93,7 @@ HALF_RING_SECTORS = 6  # of 12: a ring reaching less than half way round the can
 def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray,
                at_border: bool = False) -> float:
     """Return how far (m) a candidate's points rise above the pile around it: the 95th
-    percentile of their heights above the least-squares plane (PCA) of the points
+    percentile of their heights above the least-squares height plane of the points
     within ``ring_m`` outside it, the normal turned toward ``up``; NaN without a ring.
     ``at_border``: the candidate touches the frame's border, so that a ring reaching
     less than half way round it keeps ``up`` as the plane's normal."""
@@ -100,7 +104,7 @@ def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: floa
     if len(ring) < 10:
         return float("nan")
     fixed = at_border and ring_sectors(ring - pts[members].mean(axis=0), up) < HALF_RING_SECTORS
-    fit = (lambda P: (P.mean(axis=0), up)) if fixed else (lambda P: _plane(P, up))
+    fit = (lambda P: (P.mean(axis=0), up)) if fixed else (lambda P: height_plane(P, up))
     c, n = fit(ring)
     for _ in range(REFITS):
         below = ring[(ring - c) @ n <= 0]
@@ -120,11 +124,20 @@ def ring_sectors(offsets: np.ndarray, up: np.ndarray) -> int:
     return int(np.unique(np.floor((azimuth + np.pi) / (np.pi / 6)).astype(int) % 12).size)
 
 
-def _plane(P: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return (centroid, unit normal toward ``up``) of the least-squares plane of ``P``."""
+def height_plane(P: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (centroid, unit normal toward ``up``) of the least-squares height plane
+    h = a e1 + b e2 + c of ``P`` in the frame of ``up`` (Di et al.'s Z = AX + BY + C).
+    Heights as a function of position, not a PCA plane: a ring that is a thin band
+    (a candidate on a slope with a neighbour uphill) has no well-defined least-variance
+    direction, and PCA turned such planes on edge."""
+    e1 = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
     c = P.mean(axis=0)
-    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
-    return c, (vt[2] if np.dot(vt[2], up) >= 0 else -vt[2])
+    d = P - c
+    (a, b), *_ = np.linalg.lstsq(np.column_stack([d @ e1, d @ e2]), d @ up, rcond=None)
+    n = up - a * e1 - b * e2
+    return c, n / np.linalg.norm(n)
 
 
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
@@ -149,10 +162,10 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         mean_score = float(state["score"].values[si][members].mean())
         rise = (protrusion(cpts, members, tree, p.ring_m, up, bool(border[members].any()))
                 if tree is not None else float("nan"))
-        convex = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
-        if not convex and p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m:
-            convex = True  # a convex candidate standing this far out is a boulder, even nearly flush
-        ok = convex and (p.min_mean_score is None or mean_score >= p.min_mean_score)
+        sigma_pass = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
+        # a convex candidate standing this far out is a boulder, even nearly flush
+        stands_out = p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m
+        ok = (sigma_pass or stands_out) and (p.min_mean_score is None or mean_score >= p.min_mean_score)
         if p.min_protrusion_m > 0:
             ok &= not rise < p.min_protrusion_m  # NaN (no ring around it): kept
         dims = principal_dims(cpts[members]) if len(members) >= 4 else None
@@ -163,11 +176,15 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         if ok and refl is not None:
             ok &= float(np.median(refl[members])) >= p.min_reflectivity_ratio * pile_refl
         if ok:
-            cands.append((-size, -mean_score, k, members, mean_score, size))
-    cands.sort(key=lambda c: (c[0], c[1]))
+            # the paper's order for candidates passing its test: sizes largest first;
+            # then those standing out only by protrusion, the largest first (a piece of
+            # a boulder at a larger feature size must not claim it before the whole)
+            order = (0, -size, -mean_score) if sigma_pass else (1, -len(members), -mean_score)
+            cands.append((order, k, members, mean_score, size))
+    cands.sort(key=lambda c: c[0])
     label = np.zeros(n, np.int32)
     sizes_out, scores_out = [], []
-    for _, _, _, members, mean_score, size in cands:
+    for _, _, members, mean_score, size in cands:
         taken = label[members] > 0
         if taken.mean() > p.max_overlap:
             continue
@@ -181,5 +198,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.6", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.7", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")
