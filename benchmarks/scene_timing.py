@@ -35,6 +35,8 @@ def main() -> int:
     scenes = sorted(scan_roots([out / "archive"], enabled).scenes, key=lambda s: s.scene_id)
     for kind, target in (("rover", 4.0), ("tof", 1.0)):
         group = [s for s in scenes if s.kind == kind]
+        if len(group) < 2:  # --rover 0 / --tof 0: nothing to time past the warm-up
+            continue
         run_pipeline(group[0], cfg)  # warm-up: compile / load caches
         rows = [run_pipeline(s, cfg)[1] for s in group[1:]]
         stages = list(rows[0])

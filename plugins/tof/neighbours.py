@@ -1,5 +1,5 @@
 """Neighbourhood kernels over point clouds: pairs within a radius, the oversize score,
-voxel grids, Euclidean components. Vectorised over all pairs at once."""
+voxel grids, Euclidean components (vectorised, or compiled over a neighbour graph)."""
 
 from __future__ import annotations
 
@@ -161,3 +161,57 @@ def components(points: np.ndarray, radius: float, subset: np.ndarray) -> np.ndar
     i, j = pairs_within(pts, radius)
     g = sparse.coo_matrix((np.ones(len(i), bool), (i, j)), shape=(len(pts), len(pts)))
     return connected_components(g, directed=False)[1]
+
+
+@nb.njit(cache=True, nogil=True)
+def graph_components(indptr: np.ndarray, indices: np.ndarray, subset: np.ndarray) -> np.ndarray:
+    """Return component labels (0..k-1) of the nodes ``subset`` of a CSR neighbour graph,
+    linked by its edges between them; labels in the order of each component's first
+    node in ``subset`` (as ``components`` labels them)."""
+    n = indptr.shape[0] - 1
+    local = np.full(n, -1, np.int64)
+    for k in range(subset.shape[0]):
+        local[subset[k]] = k
+    lab = np.full(subset.shape[0], -1, np.int64)
+    queue = np.empty(subset.shape[0], np.int64)
+    nlab = 0
+    for start in range(subset.shape[0]):
+        if lab[start] >= 0:
+            continue
+        lab[start] = nlab
+        queue[0] = start
+        head, tail = 0, 1
+        while head < tail:
+            a = subset[queue[head]]
+            head += 1
+            for e in range(indptr[a], indptr[a + 1]):
+                b = local[indices[e]]
+                if b >= 0 and lab[b] < 0:
+                    lab[b] = nlab
+                    queue[tail] = b
+                    tail += 1
+        nlab += 1
+    return lab
+
+
+@nb.njit(cache=True, nogil=True)
+def graph_watershed(seed: int, score: np.ndarray, indptr: np.ndarray, indices: np.ndarray, blocked: np.ndarray,
+                    max_rise: float) -> np.ndarray:
+    """Return the nodes reached from ``seed`` (breadth first) by edges to unblocked nodes
+    whose score rises by at most ``max_rise`` x |score| of the node stepped from."""
+    seen = np.zeros(score.shape[0], np.bool_)
+    seen[seed] = True
+    out = np.empty(score.shape[0], np.int64)
+    out[0] = seed
+    head, tail = 0, 1
+    while head < tail:
+        a = out[head]
+        head += 1
+        lim = score[a] + max_rise * abs(score[a])
+        for e in range(indptr[a], indptr[a + 1]):
+            b = indices[e]
+            if not seen[b] and not blocked[b] and score[b] <= lim:
+                seen[b] = True
+                out[tail] = b
+                tail += 1
+    return out[:tail].copy()

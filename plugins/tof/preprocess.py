@@ -19,10 +19,14 @@ A ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
 neighbours within ``normal_radius_m`` (Open3D PCA), points with fewer than
 ``min_neighbours`` lose their normal and are dropped, and normals are turned toward
 the viewpoint (the sensor origin); a ``coarse_voxel_m`` grid then averages positions
-and normals. The k-d tree of the coarse points is rebuilt where needed (it is cheap
+and normals. Ours: a second set of normals from ``crease_radius_m`` (0.05 m), averaged
+the same way, for ``tof/segment``'s cut at concave creases only — the paper's 0.1 m
+neighbourhood spans both sides of the crease where two boulders meet and blurs a
+20-degree crease below the 10-degree test (``tests/test_tof_crease_normals.py``). The k-d tree of the coarse points is rebuilt where needed (it is cheap
 and not serialisable state).
 
-Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``cintensity``; and
+Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``ccrease_normal``
+(unit), ``cintensity``; and
 ``coarse_of_point`` (index of each loaded point's coarse voxel, -1 when dropped).
 """
 
@@ -53,6 +57,7 @@ class PreprocessParams:
     normal_radius_m: float = field(default=0.1, metadata={"help": "neighbourhood for normals (m)"})
     min_neighbours: int = field(default=5, metadata={"help": "neighbours a point needs for a normal"})
     coarse_voxel_m: float = field(default=0.03, metadata={"help": "second voxel grid (m)"})
+    crease_radius_m: float = field(default=0.05, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
 
 
 def normals_toward(points: np.ndarray, radius: float, viewpoint: np.ndarray) -> np.ndarray:
@@ -105,8 +110,11 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     fine_keep = np.flatnonzero(ok)
     remap = -np.ones(len(fine), np.int64)
     remap[fine_keep] = np.arange(fine_keep.size)
-    coarse, coarse_of_fine, (cn, ci) = voxel_grid(fine[fine_keep], p.coarse_voxel_m, normals[fine_keep], fint[fine_keep])
+    sharp = normals_toward(fine, p.crease_radius_m, np.zeros(3))
+    coarse, coarse_of_fine, (cn, ci, cs) = voxel_grid(fine[fine_keep], p.coarse_voxel_m, normals[fine_keep],
+                                                      fint[fine_keep], sharp[fine_keep])
     cn /= np.maximum(np.linalg.norm(cn, axis=1, keepdims=True), 1e-12)
+    cs /= np.maximum(np.linalg.norm(cs, axis=1, keepdims=True), 1e-12)
     coarse_of_point = -np.ones(len(xyz), np.int64)
     fi = remap[fine_of]
     good = fi >= 0
@@ -114,10 +122,11 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     return state.assign(
         cxyz=(("coarse", "xyz"), coarse.astype(np.float32), {"units": "m"}),
         cnormal=(("coarse", "xyz"), cn.astype(np.float32)),
+        ccrease_normal=(("coarse", "xyz"), cs.astype(np.float32)),
         cintensity=(("coarse",), ci.astype(np.float32)),
         coarse_of_point=(("point",), coarse_of_point.astype(np.int32)),
     ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m)
 
 
-STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.1", params=PreprocessParams, run=run,
-              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor), 3 cm voxels")
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.2", params=PreprocessParams, run=run,
+              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.05 m crease normals), 3 cm voxels")

@@ -29,7 +29,9 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    (local convexity, Stein et al. 2014: neighbours whose normals converge by more
    than 10 deg along the line joining them) into pieces of at least ``min_points``,
    each a candidate of its own — two touching boulders meet in a concave crease even
-   where the smoothed small-scale score stays positive across it.
+   where the smoothed small-scale score stays positive across it. The test takes the
+   crease normals of ``tof/preprocess`` (0.05 m neighbourhoods; the paper's 0.1 m
+   ones blur a crease across it).
 
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
 """
@@ -47,7 +49,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rockcat.plugin import Stage
-from rockcat.plugins.tof.neighbours import components, oversize_score, pairs_within
+from rockcat.plugins.tof.neighbours import components, graph_components, graph_watershed, oversize_score, pairs_within
 
 
 @dataclass(frozen=True)
@@ -70,27 +72,23 @@ class SegmentParams:
 def watershed(seed: int, score: np.ndarray, indptr: np.ndarray, indices: np.ndarray, blocked: np.ndarray,
               max_rise: float) -> np.ndarray:
     """Return the points reached from ``seed`` by steps whose score rises by at most
-    ``max_rise`` x |score| of the point stepped from."""
-    seen = np.zeros(len(score), bool)
-    seen[seed] = True
-    q = deque([seed])
-    out = [seed]
-    while q:
-        a = q.popleft()
-        lim = score[a] + max_rise * abs(score[a])
-        for b in indices[indptr[a]:indptr[a + 1]]:
-            if not seen[b] and not blocked[b] and score[b] <= lim:
-                seen[b] = True
-                q.append(b)
-                out.append(b)
-    return np.asarray(out, np.int64)
+    ``max_rise`` x |score| of the point stepped from (compiled breadth-first search over
+    the CSR neighbour graph ``indptr``, ``indices``)."""
+    return graph_watershed(int(seed), np.asarray(score, np.float64), indptr, indices, np.asarray(blocked, bool),
+                           float(max_rise))
 
 
-def central_cluster(pts: np.ndarray, subset: np.ndarray, link: float, seed: int | None) -> np.ndarray:
-    """Return the Euclidean cluster of ``subset`` holding ``seed`` (else the largest)."""
+def central_cluster(pts: np.ndarray, subset: np.ndarray, link: float, seed: int | None,
+                    graph: sparse.csr_matrix | None = None) -> np.ndarray:
+    """Return the Euclidean cluster of ``subset`` holding ``seed`` (else the largest).
+    ``graph``: the neighbour graph of all ``pts`` within ``link``, when the caller has it
+    (the same clusters, without a k-d tree per call)."""
     if subset.size == 0:
         return subset
-    lab = components(pts, link, subset)
+    if graph is None:
+        lab = components(pts, link, subset)
+    else:
+        lab = graph_components(graph.indptr, graph.indices, np.asarray(subset, np.int64))
     if seed is not None and seed in subset:
         keep = lab == lab[np.flatnonzero(subset == seed)[0]]
     else:
@@ -114,7 +112,8 @@ def individual_scoring(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, fracti
     return obj
 
 
-def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float) -> np.ndarray:
+def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float,
+                   graph: sparse.csr_matrix | None = None) -> np.ndarray:
     """Algorithm 3 as a morphological opening: points with fewer than mean/k object
     neighbours within ``link`` are cut, the largest remaining cluster kept, and cut
     points next to it restored (one dilation), so a thin strip joining two blobs
@@ -124,7 +123,7 @@ def remove_bridges(pts: np.ndarray, obj: np.ndarray, link: float, k: float) -> n
     tree = cKDTree(pts[obj])
     counts = tree.query_ball_point(pts[obj], link, return_length=True)
     strong = counts >= counts.mean() / k
-    core = central_cluster(pts, obj[strong], link, None)
+    core = central_cluster(pts, obj[strong], link, None, graph)
     if core.size == 0:
         return core
     cut = obj[~strong]
@@ -198,6 +197,7 @@ def _beyond(pts: np.ndarray, region: np.ndarray, obj: np.ndarray, small_scale: n
 def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     pts = state["cxyz"].values.astype(np.float64)
     nrm = state["cnormal"].values.astype(np.float64)
+    crease_nrm = state["ccrease_normal"].values.astype(np.float64) if "ccrease_normal" in state else nrm
     up = np.asarray(json.loads(state.attrs["up"]))
     link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
     n = len(pts)
@@ -225,7 +225,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             seed = int(seed)
             region = watershed(seed, score, graph.indptr, graph.indices, flagged, p.max_rise)
             obj = region[small_scale[region] >= 0]
-            obj = central_cluster(pts, obj, link, seed)
+            obj = central_cluster(pts, obj, link, seed, graph)
             flagged[region] = True
             if p.release_beyond_creases:
                 flagged[_beyond(pts, region, obj, small_scale, link)] = False
@@ -233,10 +233,10 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             if len(obj) < p.min_points:
                 continue
             obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
-            obj = remove_bridges(pts, obj, link, p.bridge_k)
+            obj = remove_bridges(pts, obj, link, p.bridge_k, graph)
             if len(obj) < p.min_points:
                 continue
-            for piece in split_concave(pts, nrm, obj, link, p.concavity_deg, p.min_points, graph):
+            for piece in split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph):
                 sizes.append(float(r))
                 members.append(piece.astype(np.int32))
                 seeds.append(seed)
@@ -250,5 +250,5 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.1", params=SegmentParams, run=run,
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.2", params=SegmentParams, run=run,
               doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")
