@@ -1,9 +1,13 @@
 """``tof/shape``: flat-face extension and boulder measurements (McKinnon & Marshall sec. 4.4).
 
 Flat-face extension: a boulder grows into neighbouring unassigned coarse points
-(within ``jump_voxels`` x the coarse voxel) whose normal agrees with the mean normal
-of the boulder points next to them by more than ``normal_agreement`` (a flat face
-cut off by the curvature score), repeated until nothing changes. An extension that
+(within ``jump_voxels`` x the coarse voxel) whose normal agrees by more than
+``normal_agreement`` with the mean face normal of the boulder points next to them (a
+flat face cut off by the curvature score), repeated until nothing changes. A grown
+point carries the face normal it was admitted on, not its own: compared with its own
+normal, growth could turn ~4 degrees per step over a smoothly curving pile (inside the
+8-degree test each time) and run away over it — on the synthetic sets a 0.45 m
+boulder grew from 757 to 1,962 points. An extension that
 leaves a boulder a sheet (smallest principal extent under ``min_flatness`` of its
 largest: it ran out onto the pile's surface, see tof/classify) is undone.
 
@@ -52,12 +56,13 @@ def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: floa
     i, j = pairs_within(pts, link)
     adj = sparse.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     label = label.copy()
+    ref = nrm.copy()  # the face normal each boulder point carries: its own, or the one it grew on
     for _ in range(passes):
         grown = 0
         for b in range(1, int(label.max()) + 1):
             m = (label == b).astype(float)
             cnt = adj @ m
-            sums = adj @ (nrm * m[:, None])
+            sums = adj @ (ref * m[:, None])
             cand = (label == 0) & (cnt > 0)
             if not cand.any():
                 continue
@@ -65,6 +70,7 @@ def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: floa
             ok = np.einsum("ij,ij->i", nrm[cand], mean) > agree
             idx = np.flatnonzero(cand)[ok]
             label[idx] = b
+            ref[idx] = mean[ok]
             grown += idx.size
         if grown == 0:
             break
@@ -159,5 +165,5 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.3", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.4", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")
