@@ -5,8 +5,8 @@ import json
 
 from catalog_rows import rocks_table, scene_row
 from rockcat.catalog.store import Catalog
-from rockcat.evaluate import evaluate
-from rockcat.evaluate_tof import ANY_SIZE
+from rockcat.evaluate import evaluate, format_report
+from rockcat.evaluate_tof import ANY_SIZE, CLEAR, NO_MOUNDS
 
 
 def _boulder(i, points, dims, mound=False, exposed=0.8, flush=False, range_m=3.0):
@@ -35,7 +35,9 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
         wr.commit(scene_row("F", source_kind="tof", image_only=False), rocks_table("F", "r1", rows),
                   {"source_kind": "tof", "mission": "TOF"})
 
-    rep = evaluate(cat.path, tmp_path / "truth")["tof"]
+    full = evaluate(cat.path, tmp_path / "truth")
+    assert "tof: dirt mounds reported as boulders: 1 of 1" in format_report(full)
+    rep = full["tof"]
     a = rep["all"]
     assert (a["tp"], a["fp"], a["fn"]) == (1, 2, 1)
     assert abs(a["median_dim_rel_err"] - 0.1) < 1e-9
@@ -44,3 +46,7 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     assert rep["nearly flush"]["fn"] == 1 and rep["nearly flush"]["tp"] == 0
     assert (rep["far (> 4 m)"]["tp"], rep["far (> 4 m)"]["fn"]) == (0, 1)  # the SR4030 measures to 5 m
     assert rep["mounds"] == {"total": 1, "reported": 1}
+    no_mounds = rep[NO_MOUNDS]  # the pile detection still counts, the mound does not
+    assert (no_mounds["tp"], no_mounds["fp"], no_mounds["fn"]) == (1, 1, 1)
+    clear = rep[CLEAR]  # boulder 1 only: boulder 2 is flush and far
+    assert (clear["tp"], clear["fn"]) == (1, 0)

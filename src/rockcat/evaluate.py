@@ -212,4 +212,7 @@ def format_report(rep: dict) -> str:
         if isinstance(v, dict) and "tp" in v:
             lines.append(f"tof/{k:36s} {v['tp']:5d} {v['fp']:5d} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
                          f"{fmt(v['f1'])} {fmt(v.get('median_dim_rel_err'))} {'':>6s}")
+    mounds = (rep.get("tof") or {}).get("mounds")
+    if mounds and mounds["total"]:
+        lines.append(f"tof: dirt mounds reported as boulders: {mounds['reported']} of {mounds['total']}")
     return "\n".join(lines)

@@ -9,7 +9,10 @@ the domain when its own largest dimension (``length_m``) is at least ``min_size_
 a detection measured smaller is not a claim of an oversize boulder (the query a
 user runs is ``WHERE length_m >= 0.4``; the rover evaluation treats widths the same
 way). The subset ``all detections, any size`` counts every unmatched detection, as
-a check on that rule. Hard cases reported separately: nearly flush
+a check on that rule; ``all, dirt mounds not counted`` leaves reported mounds out
+(what the paper's geometric method, blind to material, can reach; the mound line of
+the report says how many were reported); ``clear view`` holds the boulders that are
+none of the hard cases below (recall only, like them). Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
 would show alone: visible / alone < 0.5) and far (range > ``far_m``, 4 m: the SR4030
 measures to 5 m, unambiguous at its 30 MHz modulation; from 4 m its pixels lie 1.7 cm
@@ -23,6 +26,8 @@ import json
 import numpy as np
 
 ANY_SIZE = "all detections, any size"
+NO_MOUNDS = "all, dirt mounds not counted"
+CLEAR = "clear view (none of the hard cases)"
 
 
 def _iou(a: set[int], b: set[int]) -> float:
@@ -80,13 +85,15 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 errs = [abs(a - e) / e for a, e in zip(det_dims[bj], td) if e > 0]
                 dim_err.extend(errs)
                 one.width_err.append(float(np.median(errs)))
-            keys = ["all", ANY_SIZE]
+            keys = ["all", ANY_SIZE, NO_MOUNDS]
             if b["flush"]:
                 keys.append("nearly flush")
             if b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5:
                 keys.append("partly hidden / edge-on")
             if b["range_m"] > far_m:
                 keys.append(far)
+            if len(keys) == 3:
+                keys.append(CLEAR)
             for k in keys:
                 add(k, one)
         for j in range(len(det_sets)):
@@ -94,7 +101,8 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 add(ANY_SIZE, Tally(fp=1))
                 if not det_dims[j][0] < min_size_m:  # an unmeasured (NaN) detection counts too
                     add("all", Tally(fp=1))
-    order = ["all", ANY_SIZE, "nearly flush", "partly hidden / edge-on", far]
+                    add(NO_MOUNDS, Tally(fp=1))
+    order = ["all", ANY_SIZE, NO_MOUNDS, CLEAR, "nearly flush", "partly hidden / edge-on", far]
     out = {k: tallies[k].report() for k in order if k in tallies}
     for v in out.values():
         v["median_dim_rel_err"] = v.pop("median_width_rel_err")
