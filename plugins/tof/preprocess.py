@@ -19,10 +19,13 @@ A ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
 neighbours within ``normal_radius_m`` (Open3D PCA), points with fewer than
 ``min_neighbours`` lose their normal and are dropped, and normals are turned toward
 the viewpoint (the sensor origin); a ``coarse_voxel_m`` grid then averages positions
-and normals. Ours: a second set of normals from ``crease_radius_m`` (0.05 m), averaged
+and normals. Ours: a second set of normals from ``crease_radius_m`` (0.07 m), averaged
 the same way, for ``tof/segment``'s cut at concave creases only — the paper's 0.1 m
 neighbourhood spans both sides of the crease where two boulders meet and blurs a
-20-degree crease below the 10-degree test (``tests/test_tof_crease_normals.py``). The k-d tree of the coarse points is rebuilt where needed (it is cheap
+20-degree crease below the 10-degree test (``tests/test_tof_crease_normals.py``).
+Smaller is sharper but noisier: a PCA normal's noise grows as the range noise over
+radius^2; at 0.05 m, frames with twice the SR4030's range noise grew false creases
+that split boulders, at 0.07 m they did not (docs/quality.md, session 16). The k-d tree of the coarse points is rebuilt where needed (it is cheap
 and not serialisable state).
 
 Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``ccrease_normal``
@@ -57,7 +60,7 @@ class PreprocessParams:
     normal_radius_m: float = field(default=0.1, metadata={"help": "neighbourhood for normals (m)"})
     min_neighbours: int = field(default=5, metadata={"help": "neighbours a point needs for a normal"})
     coarse_voxel_m: float = field(default=0.03, metadata={"help": "second voxel grid (m)"})
-    crease_radius_m: float = field(default=0.05, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
+    crease_radius_m: float = field(default=0.07, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
 
 
 def normals_toward(points: np.ndarray, radius: float, viewpoint: np.ndarray) -> np.ndarray:
@@ -129,4 +132,4 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.2", params=PreprocessParams, run=run,
-              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.05 m crease normals), 3 cm voxels")
+              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels")

@@ -30,7 +30,7 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    than 10 deg along the line joining them) into pieces of at least ``min_points``,
    each a candidate of its own — two touching boulders meet in a concave crease even
    where the smoothed small-scale score stays positive across it. The test takes the
-   crease normals of ``tof/preprocess`` (0.05 m neighbourhoods; the paper's 0.1 m
+   crease normals of ``tof/preprocess`` (0.07 m neighbourhoods; the paper's 0.1 m
    ones blur a crease across it).
 
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
