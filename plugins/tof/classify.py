@@ -9,29 +9,29 @@ mostly (``max_overlap``) on already claimed points is the same boulder again.
 Beyond the paper, on by default: a boulder stands out of the pile. The pile around a
 candidate is the lower envelope of the coarse points within ``ring_m`` outside it: a
 least-squares height plane in the frame of the pile's up (Z = AX + BY + C, as Di et
-al. fit the ground; a PCA plane of a ring that is a thin band stood on edge),
-refitted three times to the ring points on or under it, so that a neighbouring boulder in the ring does not lift it
-(Di et al.'s ground-plane refit, applied to the pile). The rise is the 95th
-percentile of the candidate's heights above that plane. Where the candidate touches
-the border of an organized frame and its ring reaches less than half way round it
-(fewer than 6 of 12 30-degree sectors about its centroid, across up), the sensor's
-field of view has cut the ring to a patch on one side, whose tilt extrapolated
-under the candidate says nothing of the pile there: the plane then keeps the pile's
-up as its normal and only its level is refitted. An unorganized frame's border is
-the rectangle of its points' view directions (``view_border``). A candidate rising
-less than ``min_protrusion_m`` is a cluster of cobbles on a crest, which is convex at
-the feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x the smallest
-oversize boulder, 0.4 m), clears the cobble clusters of the synthetic piles (up to
-0.159 m above the envelope over 48 frames); set it to 0.4 x your oversize size. A candidate rising
-less than ``min_rise_ratio`` (0.25) x its largest visible extent is a sheet of pile
-surface the watershed ran over, not a compact fragment (the rover merge's
-``min_top_aspect`` is the same test). The other way round, a convex candidate (mean
-score > 0) rising at least ``accept_protrusion_m`` (0.18 m) passes the 1 sigma test: a
-nearly flush boulder's exposed cap is less curved than the pile's cobbles, but no
-cobble cluster stands that far out (0: the paper's test alone). Candidates passing
-the paper's test claim their points first (feature sizes largest first); those
-accepted by protrusion alone come after, the largest first, so that a piece of a
-boulder found at a larger feature size does not claim it before the whole.
+al. fit the ground; a PCA plane of a ring that is a thin band stood on edge), refitted
+three times to the ring points on or under it, so that a neighbouring boulder in the
+ring does not lift it (Di et al.'s ground-plane refit, applied to the pile). The rise
+is the 95th percentile of the candidate's heights above that plane. Where the
+candidate touches the border of an organized frame and its ring reaches less than half
+way round it (fewer than 6 of 12 30-degree sectors about its centroid, across up), the
+sensor's field of view has cut the ring to a patch on one side, whose tilt
+extrapolated under the candidate says nothing of the pile there: the plane then keeps
+the pile's up as its normal and only its level is refitted. An unorganized frame's
+border is the rectangle of its points' view directions (``view_border``). A candidate
+rising less than ``min_protrusion_m`` is a cluster of cobbles on a crest, which is
+convex at the feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x
+the smallest oversize boulder, 0.4 m), clears the cobble clusters of the synthetic
+piles (up to 0.159 m above the envelope over 48 frames); set it to 0.4 x your oversize
+size. A candidate rising less than ``min_rise_ratio`` (0.25) x its largest visible
+extent is a sheet of pile surface the watershed ran over, not a compact fragment (the
+rover merge's ``min_top_aspect`` is the same test). The other way round, a convex
+candidate (mean score > 0) rising at least ``accept_protrusion_m`` (0.18 m) passes the
+1 sigma test: a nearly flush boulder's exposed cap is less curved than the pile's
+cobbles, but no cobble cluster stands that far out (0: the paper's test alone).
+Candidates passing the paper's test claim their points first (feature sizes largest
+first); those accepted by protrusion alone come after, the largest first, so that a
+piece of a boulder found at a larger feature size does not claim it before the whole.
 
 Optional, off by default: a candidate whose visible part is a sheet — its
 smallest principal extent under ``min_flatness`` of its largest — is rejected. Pile

@@ -39,7 +39,6 @@ Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse in
 from __future__ import annotations
 
 import json
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
