@@ -50,3 +50,4 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     assert (no_mounds["tp"], no_mounds["fp"], no_mounds["fn"]) == (1, 1, 1)
     clear = rep[CLEAR]  # boulder 1 only: boulder 2 is flush and far
     assert (clear["tp"], clear["fn"]) == (1, 0)
+    assert clear["precision"] is None and clear["fp"] is None  # a subset of the truth: recall only

@@ -210,7 +210,8 @@ def format_report(rep: dict) -> str:
                      f"{fmt(v['f1'])} {fmt(v['median_width_rel_err'])} {fmt(v['median_height_rel_err'])}")
     for k, v in (rep.get("tof") or {}).items():
         if isinstance(v, dict) and "tp" in v:
-            lines.append(f"tof/{k:36s} {v['tp']:5d} {v['fp']:5d} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
+            fp = f"{v['fp']:5d}" if v["fp"] is not None else f"{'-':>5s}"
+            lines.append(f"tof/{k:36s} {v['tp']:5d} {fp} {v['fn']:5d} {fmt(v['precision'])} {fmt(v['recall'])} "
                          f"{fmt(v['f1'])} {fmt(v.get('median_dim_rel_err'))} {'':>6s}")
     mounds = (rep.get("tof") or {}).get("mounds")
     if mounds and mounds["total"]:

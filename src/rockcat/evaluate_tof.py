@@ -12,7 +12,8 @@ way). The subset ``all detections, any size`` counts every unmatched detection, 
 a check on that rule; ``all, dirt mounds not counted`` leaves reported mounds out
 (what the paper's geometric method, blind to material, can reach; the mound line of
 the report says how many were reported); ``clear view`` holds the boulders that are
-none of the hard cases below (recall only, like them). Hard cases reported separately: nearly flush
+none of the hard cases below (recall only, like them: their precision, F1 and false
+positives are None). Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
 would show alone: visible / alone < 0.5) and far (range > ``far_m``, 4 m: the SR4030
 measures to 5 m, unambiguous at its 30 MHz modulation; from 4 m its pixels lie 1.7 cm
@@ -102,11 +103,14 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 if not det_dims[j][0] < min_size_m:  # an unmeasured (NaN) detection counts too
                     add("all", Tally(fp=1))
                     add(NO_MOUNDS, Tally(fp=1))
-    order = ["all", ANY_SIZE, NO_MOUNDS, CLEAR, "nearly flush", "partly hidden / edge-on", far]
+    recall_only = [CLEAR, "nearly flush", "partly hidden / edge-on", far]  # subsets of the truth
+    order = ["all", ANY_SIZE, NO_MOUNDS] + recall_only
     out = {k: tallies[k].report() for k in order if k in tallies}
-    for v in out.values():
+    for k, v in out.items():
         v["median_dim_rel_err"] = v.pop("median_width_rel_err")
         v.pop("median_height_rel_err", None)
+        if k in recall_only:  # no detection is attributed to them: no precision to report
+            v["fp"], v["precision"], v["f1"] = None, None, None
     out["median_principal_dim_rel_err"] = float(np.median(dim_err)) if dim_err else None
     out["mounds"] = {"total": mound_total, "reported": mound_reported}
     return out
