@@ -38,7 +38,9 @@ _BASIN = 0.5  # EDISON's TC_DIST_FACTOR: squared normalised range distance for t
 STRIP_ROWS = 32  # rows per parallel strip (fixed: results do not depend on the thread count)
 
 
-@nb.njit(cache=True, nogil=True)
+# reassoc lets the range test's sums vectorise; they add integers (pixel columns and
+# 8-bit grey levels) in float64, exactly in any order, so the output is unchanged
+@nb.njit(cache=True, nogil=True, fastmath={"reassoc"})
 def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
     """Sums of row, column, grey and count over the joint window at (yr, yc, yv).
 
