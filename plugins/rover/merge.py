@@ -466,10 +466,10 @@ def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.nda
     edge = np.concatenate([(has_xyz[:, :-1] != has_xyz[:, 1:]).ravel(), (has_xyz[:-1, :] != has_xyz[1:, :]).ravel()])
     marg = np.r_[False, np.asarray(is_margin, bool)]
     sel = (a > 0) & (b > 0) & (a != b) & (marg[a] != marg[b])
-    m = np.where(marg[a[sel]], a[sel], b[sel])
-    o = np.where(marg[a[sel]], b[sel], a[sel])
     if not sel.any():
         return into
+    m = np.where(marg[a[sel]], a[sel], b[sel])
+    o = np.where(marg[a[sel]], b[sel], a[sel])
     pair, inv = np.unique(m * (k + 1) + o, return_inverse=True)  # (margin rock, other rock) pairs that meet
     total = np.bincount(inv)
     on_edge = np.bincount(inv, weights=edge[sel])

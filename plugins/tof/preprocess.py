@@ -25,8 +25,9 @@ neighbourhood spans both sides of the crease where two boulders meet and blurs a
 20-degree crease below the 10-degree test (``tests/test_tof_crease_normals.py``).
 Smaller is sharper but noisier: a PCA normal's noise grows as the range noise over
 radius^2; at 0.05 m, frames with twice the SR4030's range noise grew false creases
-that split boulders, at 0.07 m they did not (docs/quality.md, session 16). The k-d tree of the coarse points is rebuilt where needed (it is cheap
-and not serialisable state).
+that split boulders, at 0.07 m they did not (docs/quality.md, session 16). The k-d
+tree of the coarse points is rebuilt where needed (it is cheap and not serialisable
+state).
 
 Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``ccrease_normal``
 (unit), ``cintensity``; and

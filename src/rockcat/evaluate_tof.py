@@ -86,16 +86,11 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 errs = [abs(a - e) / e for a, e in zip(det_dims[bj], td) if e > 0]
                 dim_err.extend(errs)
                 one.width_err.append(float(np.median(errs)))
-            keys = ["all", ANY_SIZE, NO_MOUNDS]
-            if b["flush"]:
-                keys.append("nearly flush")
-            if b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5:
-                keys.append("partly hidden / edge-on")
-            if b["range_m"] > far_m:
-                keys.append(far)
-            if len(keys) == 3:
-                keys.append(CLEAR)
-            for k in keys:
+            hard = [k for k, is_hard in (
+                ("nearly flush", b["flush"]),
+                ("partly hidden / edge-on", b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5),
+                (far, b["range_m"] > far_m)) if is_hard]
+            for k in ["all", ANY_SIZE, NO_MOUNDS] + (hard or [CLEAR]):
                 add(k, one)
         for j in range(len(det_sets)):
             if j not in used:
