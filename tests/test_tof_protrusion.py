@@ -53,6 +53,23 @@ def test_no_ring_no_verdict():
     assert np.isnan(protrusion(only, np.arange(len(only)), cKDTree(only), 0.15, up))
 
 
+def test_a_ring_of_a_few_points_gives_no_verdict():
+    """A dome whose ring is cut to a sliver (the field of view ends beside it): the few
+    flank points left say nothing of the pile, so there is no rise to test."""
+    pts, members, up = _plane_with_dome(0.2)
+    inside = np.zeros(len(pts), bool)
+    inside[members] = True
+    c = pts[members].mean(axis=0)
+    sliver = ~inside & (np.linalg.norm(pts - c, axis=1) < 0.31) & ((pts - c) @ np.array([1.0, 0, 0]) > 0.2)
+    keep = np.flatnonzero(inside | sliver)
+    sub = pts[keep]
+    m = np.flatnonzero(inside[keep])
+    n_ring = int(sliver.sum())
+    assert 10 <= n_ring < 30
+    assert np.isnan(protrusion(sub, m, cKDTree(sub), 0.15, up))
+    assert np.isfinite(protrusion(sub, m, cKDTree(sub), 0.15, up, min_ring_points=10))
+
+
 def _state(height: float, score: float, radius: float = 0.25):
     """A classify-stage state: one candidate (the dome) with mean score ``score`` on a
     pile whose score deviation is 1."""
