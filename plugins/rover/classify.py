@@ -45,7 +45,8 @@ from rockcat.camera import CAHV, elevation_map
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.grouping import find_soil, group_rocks
-from rockcat.plugins.rover.regions import adjacency, image_gradient, local_std, region_stats, relabel_sequential
+from rockcat.plugins.rover.regions import (adjacency, image_gradient, local_std, region_stats, relabel_sequential,
+                                          ring_contrast)
 
 
 @dataclass(frozen=True)
@@ -136,25 +137,9 @@ def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, cnt: np.n
 
 def _contrast_keep(seg: np.ndarray, cand: np.ndarray, bg: np.ndarray, img8: np.ndarray, p: ClassifyParams) -> np.ndarray:
     """Return a per-region bool: candidate stands out from its surrounding ring."""
-    n = cand.size
-    keep = np.zeros(n, bool)
-    objs = ndi.find_objects(seg + 1)
-    f = img8.astype(np.float64)
-    for r in np.flatnonzero(cand):
-        sl = objs[r]
-        if sl is None:
-            continue
-        r0, r1 = max(sl[0].start - p.ring_px, 0), min(sl[0].stop + p.ring_px, seg.shape[0])
-        c0, c1 = max(sl[1].start - p.ring_px, 0), min(sl[1].stop + p.ring_px, seg.shape[1])
-        sub = seg[r0:r1, c0:c1]
-        inside = sub == r
-        ring = ndi.binary_dilation(inside, iterations=p.ring_px) & ~inside & bg[r0:r1, c0:c1]
-        if ring.sum() < 10:
-            continue
-        vals = f[r0:r1, c0:c1]
-        ring_v = vals[ring]
-        contrast = abs(vals[inside].mean() - ring_v.mean()) / max(ring_v.std(), 2.0)
-        keep[r] = contrast > p.min_contrast
+    keep = np.zeros(cand.size, bool)
+    ids = np.flatnonzero(cand)
+    keep[ids] = ring_contrast(seg, ids, img8, bg, p.ring_px) > p.min_contrast  # NaN (no ring): False
     return keep
 
 

@@ -246,14 +246,11 @@ def protruding_core(rr: np.ndarray, cc: np.ndarray, h: np.ndarray, xyz: np.ndarr
     box[rr - r0, cc - c0] = hv
     comp = np.isfinite(box)
     peak = np.unravel_index(int(np.argmax(box)), box.shape)
+    crop = np.ascontiguousarray(xyz[r0:r0 + box.shape[0], c0:c0 + box.shape[1]], dtype=np.float64)
+    cx, cy = float(camera_c[0]), float(camera_c[1])
 
     def steepness(mask: np.ndarray, level: float) -> float:
-        yy, xx = np.nonzero(mask)
-        pts = xyz[yy + r0, xx + c0]
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        if len(pts) < 5:
-            return -np.inf
-        return (float(np.percentile(box[mask], 95)) - level) / max(across_extent(pts, camera_c), 1e-3)
+        return _steepness(box, mask, crop, cx, cy, level)
 
     best, core = steepness(comp, 0.0), None
     for level in levels:
@@ -268,6 +265,33 @@ def protruding_core(rr: np.ndarray, cc: np.ndarray, h: np.ndarray, xyz: np.ndarr
         return rr, cc
     yy, xx = np.nonzero(ndi.binary_dilation(core, mask=comp))
     return yy + r0, xx + c0
+
+
+@nb.njit(cache=True)
+def _steepness(box, mask, xyz, cx, cy, level):
+    """(95th percentile of ``box`` over ``mask`` - ``level``) / the mask's width across
+    the line of sight (m, at least 1 mm); -inf with fewer than 5 valid points."""
+    h, w = mask.shape
+    n = 0
+    for i in range(h):
+        for j in range(w):
+            if mask[i, j]:
+                n += 1
+    hv = np.empty(n)
+    xy = np.empty((n, 2))
+    k = m = 0
+    for i in range(h):
+        for j in range(w):
+            if mask[i, j]:
+                hv[k] = box[i, j]
+                k += 1
+                if np.isfinite(xyz[i, j, 0]) and np.isfinite(xyz[i, j, 1]) and np.isfinite(xyz[i, j, 2]):
+                    xy[m, 0] = xyz[i, j, 0]
+                    xy[m, 1] = xyz[i, j, 1]
+                    m += 1
+    if m < 5:
+        return -np.inf
+    return (np.percentile(hv, 95.0) - level) / max(_extent_across(xy[:m], cx, cy), 1e-3)
 
 
 @nb.njit(cache=True)
