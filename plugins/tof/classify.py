@@ -4,7 +4,11 @@ A candidate is a boulder when its mean score (at the feature size it was found a
 exceeds ``sigma_factor`` standard deviations of the whole pile's scores at that size
 (McKinnon & Marshall), and ``min_mean_score`` when that optional hard cutoff is set.
 Accepted candidates claim their points, larger feature sizes first; a candidate
-mostly (``max_overlap``) on already claimed points is the same boulder again.
+mostly (``max_overlap``) on already claimed points is the same boulder again, and so
+(since 1.9) is one that holds most (``max_overlap``) of an accepted boulder: a fuller
+view of it found at another feature size, whose unclaimed points then join that
+boulder (one 0.68 m boulder had been reported twice, as a 0.3 m candidate and the
+0.2 m candidate around it).
 
 Beyond the paper, on by default: a boulder stands out of the pile. The pile around a
 candidate is the lower envelope of the coarse points within ``ring_m`` outside it: a
@@ -148,6 +152,18 @@ def height_plane(P: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return c, n / np.linalg.norm(n)
 
 
+def _holds_most_of(label: np.ndarray, taken: np.ndarray, share: float) -> int:
+    """Return the accepted boulder (label > 0) of which more than ``share`` lies among
+    the already claimed points ``taken`` of a new candidate (the one it holds most of,
+    by share), else 0."""
+    if taken.size == 0:
+        return 0
+    ids, count = np.unique(label[taken], return_counts=True)
+    frac = count / np.bincount(label, minlength=int(ids.max()) + 1)[ids]
+    k = int(np.argmax(frac))
+    return int(ids[k]) if frac[k] > share else 0
+
+
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     n = state.sizes["coarse"]
     sizes = list(state["size"].values)
@@ -196,6 +212,10 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         taken = label[members] > 0
         if taken.mean() > p.max_overlap:
             continue
+        same = _holds_most_of(label, members[taken], p.max_overlap)
+        if same:  # a fuller view of a boulder already taken: its free points join it
+            label[members[~taken]] = same
+            continue
         sizes_out.append(size)
         scores_out.append(mean_score)
         label[members[~taken]] = len(sizes_out)
@@ -206,5 +226,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.8", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.9", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")

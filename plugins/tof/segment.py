@@ -10,9 +10,12 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    ``jump_voxels`` x the coarse voxel is allowed when the score rises by at most
    ``max_rise`` (10 %) of the current score's magnitude; visited points are flagged
    at this size — except (``release_beyond_creases``, ours) the convex points beyond
-   the creases around the central cluster of step 4: at a large feature size the
-   score is smooth across touching boulders, and a watershed from one ran on over its
-   neighbour, which then could never seed its own candidate;
+   the creases around the central cluster of step 4, and (since 1.3) those steps 5-7
+   cut off the candidate, not within a link of what is left: at a large feature size
+   the score is smooth across touching boulders, and a watershed from one ran on over
+   its neighbour, which then could never seed its own candidate (a 0.98 m boulder in
+   clear view was lost so: in the central cluster of the boulder beside it, then cut
+   off by Algorithm 2, and never seeded);
 3. boundary removal: points with a negative score at the small ``boundary_size_m``
    (concave creases between a boulder and the pile) leave the region;
 4. the central Euclidean cluster (the one holding the seed, or the largest) with at
@@ -64,7 +67,7 @@ class SegmentParams:
     bridge_k: float = field(default=1.5, metadata={"help": "Algorithm 3: bridge when neighbours < mean / k"})
     count_sigma: float = field(default=1.0, metadata={"help": "a candidate counts toward N above this x pile std"})
     max_seeds: int = field(default=2000, metadata={"help": "seeds tried per feature size at most"})
-    release_beyond_creases: bool = field(default=True, metadata={"help": "unflag watershed points beyond the creases around the candidate"})
+    release_beyond_creases: bool = field(default=True, metadata={"help": "unflag watershed points beyond the creases around the candidate, and those steps 5-7 cut off"})
     concavity_deg: float = field(default=10.0, metadata={"help": "split candidates at creases concave by more than this (deg; 0 off)"})
 
 
@@ -235,7 +238,11 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             obj = remove_bridges(pts, obj, link, p.bridge_k, graph)
             if len(obj) < p.min_points:
                 continue
-            for piece in split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph):
+            pieces = split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph)
+            if p.release_beyond_creases:  # and what Algorithms 2 and 3 cut off: a neighbour's surface
+                flagged[_beyond(pts, region, np.concatenate(pieces), small_scale, link)] = False
+                flagged[seed] = True
+            for piece in pieces:
                 sizes.append(float(r))
                 members.append(piece.astype(np.int32))
                 seeds.append(seed)
@@ -249,5 +256,5 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.2", params=SegmentParams, run=run,
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.3", params=SegmentParams, run=run,
               doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")
