@@ -226,21 +226,17 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             tries += 1
             seed = int(seed)
             region = watershed(seed, score, graph.indptr, graph.indices, flagged, p.max_rise)
-            obj = region[small_scale[region] >= 0]
-            obj = central_cluster(pts, obj, link, seed, graph)
             flagged[region] = True
-            if p.release_beyond_creases:
-                flagged[_beyond(pts, region, obj, small_scale, link)] = False
-                flagged[seed] = True
-            if len(obj) < p.min_points:
-                continue
-            obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
-            obj = remove_bridges(pts, obj, link, p.bridge_k, graph)
-            if len(obj) < p.min_points:
-                continue
-            pieces = split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph)
-            if p.release_beyond_creases:  # and what Algorithms 2 and 3 cut off: a neighbour's surface
-                flagged[_beyond(pts, region, np.concatenate(pieces), small_scale, link)] = False
+            obj = central_cluster(pts, region[small_scale[region] >= 0], link, seed, graph)
+            kept, pieces = obj, []  # a candidate dropped by steps 5-6 keeps its central cluster
+            if len(obj) >= p.min_points:
+                obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
+                obj = remove_bridges(pts, obj, link, p.bridge_k, graph)
+                if len(obj) >= p.min_points:
+                    pieces = split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph)
+                    kept = np.concatenate(pieces)
+            if p.release_beyond_creases:  # the convex points beyond what is kept: a neighbour's surface
+                flagged[_beyond(pts, region, kept, small_scale, link)] = False
                 flagged[seed] = True
             for piece in pieces:
                 sizes.append(float(r))
