@@ -87,8 +87,9 @@ import xarray as xr
 from scipy import ndimage as ndi
 
 from rockcat.plugin import Stage
-from rockcat.plugins.rover.pixels import scaled
+from rockcat.plugins.rover.extrema import h_maxima
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, recentred_heights
+from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.terrain import GroundModel, ground_model
 
 
@@ -134,7 +135,6 @@ def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: i
     touching rocks meet low, near the ground, while the facets and bumps of one rock
     dip a little way from its top. ``comp`` and ``h`` are crops of the same shape;
     returns masks of that shape (the component unchanged when it is one rock)."""
-    from skimage.morphology import h_maxima
     from skimage.segmentation import watershed
 
     if comp.sum() < 2 * min_px:

@@ -95,8 +95,16 @@ def elevation_map(model: CAHV, shape: tuple[int, int], to_level: np.ndarray | No
     ``to_level`` rotates model-frame vectors into a local-level Z-down frame (the
     rover-to-site quaternion's matrix); without it the model frame is taken as level.
     """
-    lines, samples = np.mgrid[0 : shape[0], 0 : shape[1]]
-    r = model.rays(lines, samples)
-    if to_level is not None:
-        r = r @ np.asarray(to_level).T
-    return np.degrees(np.arcsin(np.clip(-r[..., 2], -1, 1))).astype(np.float32)
+    a, h, v = (np.asarray(x, float) for x in (model.a, model.h, model.v))
+    # the ray through (line, sample) is (v - line a) x (h - sample a) = k0 - sample k1 - line k2
+    # (a x a = 0): linear in the pixel, so its level-frame Z and its length come from a row
+    # and a column vector instead of a million 3-vectors
+    k = np.stack([np.cross(v, h), np.cross(v, a), np.cross(a, h)])
+    sign = 1.0 if k[0] @ a >= 0 else -1.0  # r . a = (v x h) . a for every pixel
+    level = np.eye(3) if to_level is None else np.asarray(to_level, float)
+    lines = np.arange(shape[0], dtype=float)[:, None]
+    samples = np.arange(shape[1], dtype=float)[None, :]
+    comps = k[0][:, None, None] - samples[None] * k[1][:, None, None] - lines[None] * k[2][:, None, None]
+    z = np.tensordot(level[2], comps, axes=1)
+    norm = np.sqrt(np.einsum("ijk,ijk->jk", comps, comps))
+    return np.degrees(np.arcsin(np.clip(-sign * z / norm, -1, 1))).astype(np.float32)
