@@ -67,7 +67,25 @@ def test_a_ring_of_a_few_points_gives_no_verdict():
     n_ring = int(sliver.sum())
     assert 10 <= n_ring < 30
     assert np.isnan(protrusion(sub, m, cKDTree(sub), 0.15, up))
+    assert np.isnan(protrusion(sub, m, cKDTree(sub), 0.15, up, wide_ring_m=0.3))  # nothing farther out
     assert np.isfinite(protrusion(sub, m, cKDTree(sub), 0.15, up, min_ring_points=10))
+
+
+def test_a_sparse_ring_is_widened_to_the_pile_beyond():
+    """A dome with no data in a 0.17 m band around it (the sensor's shadow of a
+    neighbour, mixed pixels dropped): the ring within 0.15 m holds no point,
+    so the ring is taken out to 0.3 m, where the pile is, and the rise is measured."""
+    pts, members, up = _plane_with_dome(0.2)
+    inside = np.zeros(len(pts), bool)
+    inside[members] = True
+    c = pts[members].mean(axis=0)
+    planar = np.linalg.norm((pts - c) - np.outer((pts - c) @ up, up), axis=1)
+    keep = np.flatnonzero(inside | (planar > 0.25 + 0.17))  # a gap from 0.25 to 0.42 m
+    sub, m = pts[keep], np.flatnonzero(inside[keep])
+    tree = cKDTree(sub)
+    assert np.isnan(protrusion(sub, m, tree, 0.15, up))  # within 0.15 m: no ring
+    rise = protrusion(sub, m, tree, 0.15, up, wide_ring_m=0.3)
+    assert 0.15 < rise <= 0.2  # the 0.2 m dome over the plane beyond the gap
 
 
 def _state(height: float, score: float, radius: float = 0.25):

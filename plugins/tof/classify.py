@@ -26,8 +26,12 @@ border is the rectangle of its points' view directions (``view_border``). A ring
 fewer than ``min_ring_points`` (30) coarse points, a tenth of the ~290 of a full ring
 around a 0.4 m boulder at 3 cm, does not measure the pile (a boulder the field of view
 cuts, or one walled in by others): its plane fitted a few points on the boulder's
-flanks and rejected a 0.71 m boulder at the frame's foot as rising 0.14 m. The rise is
-then unknown and the paper's test alone decides (10, 20, 30, 50 and 80 points over 192
+flanks and rejected a 0.71 m boulder at the frame's foot as rising 0.14 m. Such a ring
+is first taken out to ``wide_ring_m`` (0.3 m, since 1.10): a boulder behind a dirt
+mound at the frame's top, or one beside the sensor's shadow of a neighbour, has the
+pile a little farther out (three more boulders found over 192 frames, none lost but a
+0.40 m sliver, no false positive more). When that ring is too sparse as well the rise
+is unknown and the paper's test alone decides (10, 20, 30, 50 and 80 points over 192
 frames: docs/quality.md, session 17). A candidate
 rising less than ``min_protrusion_m`` is a cluster of cobbles on a crest, which is
 convex at the feature size and passes the 1 sigma test too: the default, 0.16 m (0.4 x
@@ -84,7 +88,8 @@ class ClassifyParams:
     accept_protrusion_m: float = field(default=0.18, metadata={"help": "convex candidate rising this much: boulder even under 1 sigma (m; 0 off)"})
     min_rise_ratio: float = field(default=0.25, metadata={"help": "rise / largest visible extent at least (0: off)"})
     ring_m: float = field(default=0.15, metadata={"help": "width of the surrounding ring for the protrusion test (m)"})
-    min_ring_points: int = field(default=30, metadata={"help": "a ring of fewer coarse points gives no protrusion verdict"})
+    min_ring_points: int = field(default=30, metadata={"help": "a ring of fewer coarse points is widened, then gives no protrusion verdict"})
+    wide_ring_m: float = field(default=0.3, metadata={"help": "a sparse ring is taken out to this width (m; <= ring_m: not widened)"})
     min_flatness: float = field(default=0.0, metadata={"help": "smallest/largest principal extent at least (0: off)"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
     min_reflectivity_ratio: float = field(default=0.7, metadata={"help": "median reflectivity / the cloud median at least"})
@@ -102,18 +107,22 @@ HALF_RING_SECTORS = 6  # of 12: a ring reaching less than half way round the can
 
 
 def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray,
-               at_border: bool = False, min_ring_points: int = 30) -> float:
+               at_border: bool = False, min_ring_points: int = 30, wide_ring_m: float = 0.0) -> float:
     """Return how far (m) a candidate's points rise above the pile around it: the 95th
     percentile of their heights above the least-squares height plane of the points
-    within ``ring_m`` outside it, the normal turned toward ``up``; NaN (no verdict)
-    when fewer than ``min_ring_points`` points form the ring.
+    within ``ring_m`` outside it, the normal turned toward ``up``. A ring of fewer than
+    ``min_ring_points`` points is taken out to ``wide_ring_m`` (when wider); NaN (no
+    verdict) when that ring is too sparse as well.
     ``at_border``: the candidate touches the frame's border, so that a ring reaching
     less than half way round it keeps ``up`` as the plane's normal."""
     inside = np.zeros(len(pts), bool)
     inside[members] = True
-    near = np.unique(np.concatenate(tree.query_ball_point(pts[members], ring_m)))
-    ring = pts[near[~inside[near]]]
-    if len(ring) < max(min_ring_points, 10):
+    for radius in (ring_m, max(wide_ring_m, ring_m)):  # a sparse ring is widened once
+        near = np.unique(np.concatenate(tree.query_ball_point(pts[members], radius)))
+        ring = pts[near[~inside[near]]]
+        if len(ring) >= max(min_ring_points, 10):
+            break
+    else:
         return float("nan")
     fixed = at_border and ring_sectors(ring - pts[members].mean(axis=0), up) < HALF_RING_SECTORS
     fit = (lambda P: (P.mean(axis=0), up)) if fixed else (lambda P: height_plane(P, up))
@@ -184,8 +193,8 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         si = sizes.index(size)
         members = state["cand_points"].values[k]
         mean_score = float(state["score"].values[si][members].mean())
-        rise = (protrusion(cpts, members, tree, p.ring_m, up, bool(border[members].any()), p.min_ring_points)
-                if tree is not None else float("nan"))
+        rise = (protrusion(cpts, members, tree, p.ring_m, up, bool(border[members].any()), p.min_ring_points,
+                           p.wide_ring_m) if tree is not None else float("nan"))
         sigma_pass = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
         # a convex candidate standing this far out is a boulder, even nearly flush
         stands_out = p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m
@@ -226,5 +235,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.9", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.10", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")
