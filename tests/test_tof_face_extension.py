@@ -47,3 +47,17 @@ def test_growth_does_not_drift_over_a_smooth_dome():
     tilt = np.degrees(np.arccos(nrm[out == 1] @ [0.0, 0.0, 1.0]))
     assert tilt.max() < 6 + 2 * 8.1  # the patch's rim (~6 deg) plus about one face tolerance
     assert (out == 1).mean() < 0.25  # not over the dome
+
+
+def test_growth_stops_at_points_found_to_be_dirt():
+    """A flat face running on into a dirt mound's points (rejected by the intensity
+    test, ``blocked``): the boulder grows over its own face up to the dirt, not onto it."""
+    x, y = _grid()
+    pts = np.column_stack([x, y, np.zeros_like(x)])
+    nrm = np.tile([0.0, 0.0, 1.0], (len(x), 1))
+    label = np.where(x < -0.3, 1, 0)
+    dirt = x > 0.2
+    out = extend_faces(pts, nrm, label, LINK, AGREE, 50, blocked=dirt)
+    assert (out[~dirt] == 1).all()
+    assert (out[dirt] == 0).all()
+    assert (extend_faces(pts, nrm, label, LINK, AGREE, 50) == 1).all()  # unblocked: the whole plane

@@ -60,7 +60,9 @@ cos(incidence), correcting the TOF amplitude for distance and angle — is under
 ``min_reflectivity_ratio`` (0.7) x the median of the whole cloud is rejected: a dirt
 mound can be boulder-shaped, but it reflects far less than broken rock. On the
 synthetic piles (dirt a third as reflective as rock) mounds measure 0.40-0.61 of the
-cloud's median and boulders 1.06-2.1 (0.5 let two mounds in 10 through).
+cloud's median and boulders 1.06-2.1 (0.5 let two mounds in 10 through). The points of
+a candidate rejected so are kept as ``dirt`` (since 1.11): the flat-face extension does
+not grow a boulder over them (a 0.50 m boulder beside a rejected mound grew onto it).
 """
 
 from __future__ import annotations
@@ -188,6 +190,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
     border = frame_border(state) if tree is not None else None  # only the protrusion test needs it
     cands = []
+    dirt = np.zeros(n, bool)
     for k in range(state.sizes.get("cand", 0)):
         size = float(state["cand_size"].values[k])
         si = sizes.index(size)
@@ -206,8 +209,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
             ok &= not rise < p.min_rise_ratio * dims[0]
         if ok and p.min_flatness > 0 and dims is not None:
             ok &= dims[2] >= p.min_flatness * dims[0]
-        if ok and refl is not None:
-            ok &= float(np.median(refl[members])) >= p.min_reflectivity_ratio * pile_refl
+        if ok and refl is not None and float(np.median(refl[members])) < p.min_reflectivity_ratio * pile_refl:
+            ok = False
+            dirt[members] = True
         if ok:
             # the paper's order for candidates passing its test: sizes largest first;
             # then those standing out only by protrusion, the largest first (a piece of
@@ -232,8 +236,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         boulder=(("coarse",), label, {"description": "boulder label per coarse point (0 none)"}),
         boulder_size=(("boulder",), np.asarray(sizes_out, float)),
         boulder_score=(("boulder",), np.asarray(scores_out, float)),
+        dirt=(("coarse",), dirt & (label == 0), {"description": "in a candidate the intensity test rejected"}),
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.10", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.11", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")

@@ -3,7 +3,8 @@
 Flat-face extension: a boulder grows into neighbouring unassigned coarse points
 (within ``jump_voxels`` x the coarse voxel) whose normal agrees by more than
 ``normal_agreement`` with the mean face normal of the boulder points next to them (a
-flat face cut off by the curvature score), repeated until nothing changes. A grown
+flat face cut off by the curvature score), repeated until nothing changes; never over
+the points of a candidate the intensity test rejected (``dirt``, since 1.5). A grown
 point carries the face normal it was admitted on, not its own: compared with its own
 normal, growth could turn ~4 degrees per step over a smoothly curving pile (inside the
 8-degree test each time) and run away over it — on the synthetic sets a 0.45 m
@@ -50,8 +51,10 @@ class ShapeParams:
     mirror_hidden: bool = field(default=True, metadata={"help": "dimensions: complete the unseen back by mirroring"})
 
 
-def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int) -> np.ndarray:
-    """Return labels after flat-face extension (see the module docstring)."""
+def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int,
+                 blocked: np.ndarray | None = None) -> np.ndarray:
+    """Return labels after flat-face extension (see the module docstring); no boulder
+    grows over the ``blocked`` points (those the intensity test found to be dirt)."""
     n = len(pts)
     i, j = pairs_within(pts, link)
     adj = sparse.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
@@ -64,6 +67,8 @@ def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: floa
             cnt = adj @ m
             sums = adj @ (ref * m[:, None])
             cand = (label == 0) & (cnt > 0)
+            if blocked is not None:
+                cand &= ~blocked
             if not cand.any():
                 continue
             mean = sums[cand] / np.maximum(np.linalg.norm(sums[cand], axis=1, keepdims=True), 1e-12)
@@ -106,7 +111,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     nrm = state["cnormal"].values.astype(np.float64)
     link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
     before = state["boulder"].values
-    label = extend_faces(pts, nrm, before, link, p.normal_agreement, p.max_passes)
+    dirt = state["dirt"].values if "dirt" in state else None
+    label = extend_faces(pts, nrm, before, link, p.normal_agreement, p.max_passes, dirt)
     if p.min_flatness > 0:
         for b in range(1, int(label.max()) + 1):
             grown = label == b
@@ -165,5 +171,5 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.4", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.5", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")
