@@ -2,7 +2,8 @@
 
 A capture directory (``<site>/<timestamp>/``) holds frames (``*.pcd`` — ascii, binary
 or binary_compressed — or ``*.ply``) with ``x y z`` and ``intensity``, organized
-(WIDTH x HEIGHT, NaN for pixels without a return) or not, and optionally a
+(WIDTH x HEIGHT, NaN — or (0, 0, 0), the invalid-pixel marker of many TOF drivers,
+dropped with a note — for pixels without a return) or not, and optionally a
 ``capture.json`` with the sensor ``model``, ``units`` (``m`` or ``mm``), ``site``,
 ``captured_at``, ``sensor_to_world`` (4 x 4), ``world_up`` and ``intensity_field``. Each
 frame is a scene;
@@ -316,7 +317,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     if units is None:  # no capture.json word on it: a TOF camera measures metres, not thousands of them
         with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
             r = np.linalg.norm(xyz, axis=1)
-        r = r[np.isfinite(r)]
+        r = r[np.isfinite(r) & (r > 0)]
         units = "mm" if r.size and float(np.median(r)) > MM_IF_MEDIAN_OVER else "m"
         if units == "mm":
             notes.append(f"units: millimetres inferred (median range {float(np.median(r)):.4g} > "
@@ -325,8 +326,12 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
         xyz = xyz * scale
     valid = np.isfinite(xyz).all(axis=1) & (np.isfinite(inten) | missing) & (np.abs(xyz) < 1e3).all(axis=1)
+    at_origin = valid & (xyz == 0).all(axis=1)  # no return: a point at the sensor is not a measurement
+    if at_origin.any():
+        valid &= ~at_origin
+        notes.append(f"{int(at_origin.sum())} points at (0, 0, 0), the sensor's origin (pixels without a return), dropped")
     if not valid.any():
-        raise InputError(path, "no valid points (all NaN or infinite)")
+        raise InputError(path, "no valid points (all NaN, infinite or at (0, 0, 0))")
     s2w = scene.meta.get("sensor_to_world")
     site = {}
     if s2w is None:
@@ -353,5 +358,5 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     )
 
 
-SOURCE = Source(name="tof", version="1.3", scan=scan, load=load,
+SOURCE = Source(name="tof", version="1.4", scan=scan, load=load,
                 doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")

@@ -5,7 +5,7 @@ exposures). This source merges them (enable it in place of ``tof``:
 ``[sources] enabled = ["mer", "tof-capture"]``):
 
 * organized frames of one size are merged **per pixel**: the median of each pixel's
-  valid returns (x, y, z and intensity), kept where at least half of the frames
+  valid returns (x, y, z and intensity; NaN and (0, 0, 0) are none), kept where at least half of the frames
   returned — TOF range noise falls as the square root of the frame count and mixed
   pixels at depth edges, which flicker between frames, drop out; the result is still
   an organized frame, so ``point_indices`` index it as they index one frame;
@@ -53,7 +53,7 @@ def merge_frames(frames: list[tuple[np.ndarray, np.ndarray, int, int]]) -> tuple
     if len(frames) > 1 and len(sizes) == 1 and next(iter(sizes))[1] > 1:
         xyz = np.stack([f[0] for f in frames])  # (frames, n, 3)
         inten = np.stack([f[1] for f in frames])
-        ok = np.isfinite(xyz).all(axis=2) & np.isfinite(inten)
+        ok = np.isfinite(xyz).all(axis=2) & np.isfinite(inten) & ~(xyz == 0).all(axis=2)  # (0, 0, 0): no return
         xyz = np.where(ok[..., None], xyz, np.nan)
         inten = np.where(ok, inten, np.nan)
         enough = ok.sum(axis=0) * 2 >= len(frames)
@@ -83,5 +83,5 @@ def load(scene: Scene) -> xr.Dataset:
     return state.assign_attrs(frames_merged=n)
 
 
-SOURCE = Source(name="tof-capture", version="1.4", scan=scan, load=load, enabled_by_default=False,
+SOURCE = Source(name="tof-capture", version="1.5", scan=scan, load=load, enabled_by_default=False,
                 doc="TOF capture directories, all frames of a capture merged into one scene (per-pixel median)")
