@@ -53,7 +53,7 @@ def test_per_pixel_median_cuts_noise_and_keeps_the_organized_frame(tmp_path):
 
 
 def test_flicker_pixels_need_half_the_frames():
-    xyz = np.zeros((3, 4, 3), np.float32)
+    xyz = np.ones((3, 4, 3), np.float32)  # (0, 0, 0) would be no return
     inten = np.ones((3, 4), np.float32)
     xyz[0, 1] = np.nan  # pixel 1: one of three frames without a return: kept
     xyz[:2, 2] = np.nan  # pixel 2: two of three without: dropped
