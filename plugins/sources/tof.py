@@ -42,6 +42,7 @@ import xarray as xr
 from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source, scan_guarded
+from rockcat.plugins.tof.axes import CONVENTION, LEVEL_UP, forward_axis
 from rockcat.scene import Scene, hash_files
 
 MAX_POINTS = 20_000_000
@@ -285,12 +286,16 @@ def _up_without_pose(points: np.ndarray) -> tuple[np.ndarray, list[str]]:
     (the pile's mean surface) when it lies within ``PLANE_UP_MAX_DEG`` of a level
     sensor's up, else the level sensor's — -y in the optical axes (PCL, OpenCV: z
     forward, y down), +y when the scene lies at negative z (the OpenGL camera's axes:
-    looking along -z, y up; the optical axes turned half a turn about x)."""
+    looking along -z, y up; the optical axes turned half a turn about x), +z when it
+    lies along +x (ROS body axes: x forward, y left, z up)."""
     notes = []
-    level = np.array([0.0, -1.0, 0.0])
-    if float(np.median(points[:, 2])) < 0:
-        level = -level
+    view = forward_axis(points)
+    level = LEVEL_UP[view]
+    if CONVENTION[view] == "OpenGL":
         notes.append("axes: the points lie at negative z, so the OpenGL camera axes (looking along -z, y up) "
+                     "were assumed; capture.json sensor_to_world and world_up make it explicit")
+    elif CONVENTION[view] == "ROS body":
+        notes.append("axes: the points lie along +x, so ROS body axes (x forward, y left, z up) "
                      "were assumed; capture.json sensor_to_world and world_up make it explicit")
     normal = plane_normal(points, level)
     off = float(np.degrees(np.arccos(np.clip(normal @ level, -1.0, 1.0))))
@@ -358,5 +363,5 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     )
 
 
-SOURCE = Source(name="tof", version="1.4", scan=scan, load=load,
+SOURCE = Source(name="tof", version="1.5", scan=scan, load=load,
                 doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")

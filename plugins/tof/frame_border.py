@@ -10,6 +10,8 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
+from rockcat.plugins.tof.axes import forward_axis
+
 
 def frame_border(state: xr.Dataset, margin_px: int = 1) -> np.ndarray:
     """Return, per coarse point, whether one of its loaded points lies within
@@ -36,16 +38,20 @@ def frame_border(state: xr.Dataset, margin_px: int = 1) -> np.ndarray:
 def view_border(xyz: np.ndarray, margin_px: int = 1, min_span: float = 0.5) -> np.ndarray:
     """Return, per point (sensor frame, m), whether it lies within ``margin_px`` + 1
     pixel pitches of an edge of the field of view: the rectangle of the points' image
-    coordinates x/z, y/z (the sensor looking along +z, or -z), the pitch their median
+    coordinates x/z, y/z (the sensor looking along +z, or -z; y/x, z/x along +x: see
+    ``axes.forward_axis``), the pitch their median
     spacing. An edge counts only where its points span ``min_span`` of the other
     axis: returns reaching the top of the view only at a pile's crest (sky above) do
     not make the crest a border."""
     edge = np.zeros(len(xyz), bool)
-    depth = xyz[:, 2] * (1.0 if np.median(xyz[:, 2]) >= 0 else -1.0)
+    if len(xyz) < 10:
+        return edge
+    k, sign = forward_axis(xyz)
+    depth = xyz[:, k] * sign
     front = depth > 1e-6
     if front.sum() < 10:
         return edge
-    uv = xyz[front, :2] / depth[front, None]
+    uv = xyz[front][:, [a for a in range(3) if a != k]] / depth[front, None]
     pitch = float(np.median(cKDTree(uv).query(uv, k=2)[0][:, 1]))
     tol = (margin_px + 1) * pitch
     lo, hi = uv.min(axis=0), uv.max(axis=0)
