@@ -1,6 +1,7 @@
-"""A TOF frame in the OpenGL camera axes (looking along -z, y up) and without a
-capture.json: the source turns its up toward +y, says so in the notes, and the pipeline finds
-the boulders it finds in the same frame in the optical axes (z forward, y down)."""
+"""A TOF frame in the OpenGL camera axes (looking along -z, y up) or ROS body axes (x
+forward, z up) and without a capture.json: the source turns its up toward +y (+z), says so
+in the notes, and the pipeline finds the boulders it finds in the same frame in the
+optical axes (z forward, y down)."""
 
 import json
 
@@ -34,15 +35,24 @@ def test_negative_z_means_y_up(tmp_path):
     assert "OpenGL" in gl.attrs["notes"][0]
 
 
+# optical (x right, y down, z forward) -> ROS body (x forward, y left, z up)
+OPTICAL_TO_BODY = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
 @pytest.mark.slow
-def test_a_frame_in_opengl_axes_finds_the_same_boulders(tmp_path):
+@pytest.mark.parametrize(("turn", "organized"), [(HALF_TURN_ABOUT_X, True), (OPTICAL_TO_BODY, True),
+                                                 (OPTICAL_TO_BODY, False)], ids=["opengl", "ros", "ros-unorganized"])
+def test_a_frame_in_other_axes_finds_the_same_boulders(tmp_path, turn, organized):
+    """OpenGL axes, and ROS body axes (tests/test_tof_ros_axes.py), organized and not."""
     frame = render_frame(4)
-    write_pcd(tmp_path / "cv" / "pit" / "20260101T000000Z" / "f.pcd", frame.xyz, frame.intensity)
-    write_pcd(tmp_path / "gl" / "pit" / "20260101T000000Z" / "f.pcd", frame.xyz @ HALF_TURN_ABOUT_X, frame.intensity)
+    xyz = frame.xyz if organized else frame.xyz.reshape(1, -1, 3)
+    inten = frame.intensity if organized else frame.intensity.reshape(1, -1)
+    write_pcd(tmp_path / "cv" / "pit" / "20260101T000000Z" / "f.pcd", xyz, inten)
+    write_pcd(tmp_path / "other" / "pit" / "20260101T000000Z" / "f.pcd", xyz @ turn.T, inten)
     config = resolve({})
     cv, _ = run_pipeline(_scene(tmp_path / "cv"), config)
-    gl, _ = run_pipeline(_scene(tmp_path / "gl"), config)
+    other, _ = run_pipeline(_scene(tmp_path / "other"), config)
     found = lambda s: sorted(tuple(sorted(p.tolist())) for p in s["point_indices"].values)  # noqa: E731
     assert len(found(cv)) >= 3
-    assert found(gl) == found(cv)
-    assert np.allclose(gl["length_m"].values, cv["length_m"].values, rtol=1e-3)
+    assert found(other) == found(cv)
+    assert np.allclose(other["length_m"].values, cv["length_m"].values, rtol=1e-3)

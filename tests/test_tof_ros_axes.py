@@ -1,18 +1,16 @@
 """A TOF frame in ROS body axes (REP 103: x forward, y left, z up), as many drivers
 publish clouds, without a capture.json: the source takes +z as the level sensor's up
-and says so, the unorganized frame's border is read from y/x and z/x, and the
-pipeline finds the boulders it finds in the same frame in the optical axes."""
+and says so, and the unorganized frame's border is read from y/x and z/x (the
+boulders found: tests/test_tof_axes.py)."""
 
 import json
 
 import numpy as np
 import pytest
 
-from rockcat.config import resolve
 from rockcat.plugins.sources import tof
 from rockcat.plugins.tof.axes import forward_axis
 from rockcat.plugins.tof.frame_border import view_border
-from rockcat.process import run_pipeline
 from rockcat.scan import list_files
 from rockcat.synth.tof import render_frame
 from rockcat.synth.tof_archive import write_pcd
@@ -55,19 +53,3 @@ def test_a_frame_in_body_axes_loads_with_z_up(tmp_path, frame):
     assert up_ros[2] > 0.7
     np.testing.assert_allclose(up_ros, OPTICAL_TO_BODY @ up_cv, atol=1e-6)
     assert any("ROS body axes" in n for n in ros.attrs["notes"])
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("organized", [True, False])
-def test_a_frame_in_body_axes_finds_the_same_boulders(tmp_path, frame, organized):
-    xyz = frame.xyz if organized else frame.xyz.reshape(1, -1, 3)
-    inten = frame.intensity if organized else frame.intensity.reshape(1, -1)
-    write_pcd(tmp_path / "cv" / "pit" / "20260101T000000Z" / "f.pcd", xyz, inten)
-    write_pcd(tmp_path / "ros" / "pit" / "20260101T000000Z" / "f.pcd", xyz @ OPTICAL_TO_BODY.T, inten)
-    config = resolve({})
-    cv, _ = run_pipeline(_scene(tmp_path / "cv"), config)
-    ros, _ = run_pipeline(_scene(tmp_path / "ros"), config)
-    found = lambda s: sorted(tuple(sorted(p.tolist())) for p in s["point_indices"].values)  # noqa: E731
-    assert len(found(cv)) >= 3
-    assert found(ros) == found(cv)
-    np.testing.assert_allclose(ros["length_m"].values, cv["length_m"].values, rtol=1e-3)
