@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rockcat.plugins.tof.axes import LEVEL_UP, forward_axis
+from rockcat.plugins.tof.axes import CONVENTIONS, forward_axis
 
 
 def view_basis(xyz: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
@@ -15,7 +15,7 @@ def view_basis(xyz: np.ndarray, up: np.ndarray | None = None) -> np.ndarray:
     frame in: ``up`` (the scene's, else the level sensor's of the frame's axes
     convention, see ``axes.forward_axis``) and the view direction levelled."""
     k, sign = forward_axis(xyz)
-    u = np.asarray(up if up is not None else LEVEL_UP[(k, sign)], float)
+    u = np.asarray(up if up is not None else CONVENTIONS[(k, sign)][0], float)
     u = u / np.linalg.norm(u)
     f = np.zeros(3)
     f[k] = sign

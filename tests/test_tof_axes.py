@@ -14,6 +14,7 @@ from rockcat.process import run_pipeline
 from rockcat.scan import list_files
 from rockcat.synth.tof import render_frame
 from rockcat.synth.tof_archive import write_pcd
+from tests.test_tof_ros_axes import OPTICAL_TO_BODY
 
 HALF_TURN_ABOUT_X = np.diag([1.0, -1.0, -1.0])
 
@@ -33,10 +34,6 @@ def test_negative_z_means_y_up(tmp_path):
     assert np.allclose(up_gl, HALF_TURN_ABOUT_X @ up_cv, atol=1e-6)
     assert not any("OpenGL" in n for n in cv.attrs["notes"])
     assert "OpenGL" in gl.attrs["notes"][0]
-
-
-# optical (x right, y down, z forward) -> ROS body (x forward, y left, z up)
-OPTICAL_TO_BODY = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 
 @pytest.mark.slow

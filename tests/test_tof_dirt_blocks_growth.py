@@ -6,23 +6,17 @@ was no longer a boulder of its own)."""
 
 import json
 
-import numpy as np
-
 from rockcat.config import resolve
 from rockcat.plugins.sources import tof
 from rockcat.process import run_pipeline
 from rockcat.scan import list_files
 from rockcat.synth.tof_archive import write_tof
+from tests.test_tof_pipeline import _found as found_by_iou
 
 
 def _found(state, truth) -> set[int]:
-    dets = [set(np.asarray(p).tolist()) for p in state["point_indices"].values]
-    out = set()
-    for b in truth["boulders"]:
-        t = set(b["point_indices"])
-        if any(len(t & d) / len(t | d) >= 0.5 for d in dets):
-            out.add(b["id"])
-    return out
+    """The ids of the truth boulders a detection matches (IoU >= 0.5)."""
+    return {i for i, hit in found_by_iou(state, truth).items() if hit}
 
 
 def test_a_boulder_beside_a_rejected_mound_keeps_its_footprint(tmp_path):

@@ -42,7 +42,7 @@ import xarray as xr
 from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
 from rockcat.plugin import ScanProblem, Source, scan_guarded
-from rockcat.plugins.tof.axes import CONVENTION, LEVEL_UP, forward_axis
+from rockcat.plugins.tof.axes import CONVENTIONS, forward_axis
 from rockcat.scene import Scene, hash_files
 
 MAX_POINTS = 20_000_000
@@ -289,14 +289,10 @@ def _up_without_pose(points: np.ndarray) -> tuple[np.ndarray, list[str]]:
     looking along -z, y up; the optical axes turned half a turn about x), +z when it
     lies along +x (ROS body axes: x forward, y left, z up)."""
     notes = []
-    view = forward_axis(points)
-    level = LEVEL_UP[view]
-    if CONVENTION[view] == "OpenGL":
-        notes.append("axes: the points lie at negative z, so the OpenGL camera axes (looking along -z, y up) "
-                     "were assumed; capture.json sensor_to_world and world_up make it explicit")
-    elif CONVENTION[view] == "ROS body":
-        notes.append("axes: the points lie along +x, so ROS body axes (x forward, y left, z up) "
-                     "were assumed; capture.json sensor_to_world and world_up make it explicit")
+    level, axes = CONVENTIONS[forward_axis(points)]
+    level = level.copy()  # the table's vector is shared
+    if axes:
+        notes.append(f"axes: {axes} were assumed; capture.json sensor_to_world and world_up make it explicit")
     normal = plane_normal(points, level)
     off = float(np.degrees(np.arccos(np.clip(normal @ level, -1.0, 1.0))))
     if off <= PLANE_UP_MAX_DEG:

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-#: The level sensor's up in each convention, by the signed axis the view runs along.
-LEVEL_UP = {
-    (2, 1.0): np.array([0.0, -1.0, 0.0]),  # optical: z forward, y down
-    (2, -1.0): np.array([0.0, 1.0, 0.0]),  # OpenGL: looking along -z, y up
-    (0, 1.0): np.array([0.0, 0.0, 1.0]),  # ROS body: x forward, z up
+#: By the signed axis the view runs along: the level sensor's up, and how a frame found
+#: looking that way is described (None: the default optical axes, nothing to say).
+CONVENTIONS: dict[tuple[int, float], tuple[np.ndarray, str | None]] = {
+    (2, 1.0): (np.array([0.0, -1.0, 0.0]), None),  # optical: z forward, y down
+    (2, -1.0): (np.array([0.0, 1.0, 0.0]), "the points lie at negative z, so the OpenGL camera axes "
+                                           "(looking along -z, y up)"),
+    (0, 1.0): (np.array([0.0, 0.0, 1.0]), "the points lie along +x, so ROS body axes (x forward, y left, z up)"),
 }
-CONVENTION = {(2, 1.0): "optical", (2, -1.0): "OpenGL", (0, 1.0): "ROS body"}
 
 
 def forward_axis(points: np.ndarray) -> tuple[int, float]:
@@ -26,6 +27,6 @@ def forward_axis(points: np.ndarray) -> tuple[int, float]:
     v = np.median(d, axis=0)
     k = int(np.argmax(np.abs(v)))
     sign = 1.0 if v[k] >= 0 else -1.0
-    if (k, sign) in LEVEL_UP:
+    if (k, sign) in CONVENTIONS:
         return k, sign
     return 2, (1.0 if np.median(points[:, 2]) >= 0 else -1.0)

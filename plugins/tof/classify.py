@@ -119,7 +119,7 @@ def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: floa
     less than half way round it keeps ``up`` as the plane's normal."""
     inside = np.zeros(len(pts), bool)
     inside[members] = True
-    for radius in (ring_m, max(wide_ring_m, ring_m)):  # a sparse ring is widened once
+    for radius in (ring_m, wide_ring_m) if wide_ring_m > ring_m else (ring_m,):  # a sparse ring is widened once
         near = np.unique(np.concatenate(tree.query_ball_point(pts[members], radius)))
         ring = pts[near[~inside[near]]]
         if len(ring) >= max(min_ring_points, 10):
