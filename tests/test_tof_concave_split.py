@@ -5,23 +5,24 @@ import numpy as np
 from rockcat.plugins.tof.segment import split_concave
 
 
-def _caps(centres: list[tuple[float, float]], radius: float = 0.3, step: float = 0.02):
-    """The upper surface of spheres of ``radius`` (m) at height 0 seen from above,
-    sampled every ``step`` m; returns points, outward unit normals and which sphere
-    each point lies on."""
+def _caps(centres: list[tuple[float, float]], radius: float | list[float] = 0.3, step: float = 0.02):
+    """The upper surface of spheres of ``radius`` (m, one or one per sphere) at height 0
+    seen from above, sampled every ``step`` m; returns points, outward unit normals and
+    which sphere each point lies on."""
+    radii = np.broadcast_to(np.asarray(radius, float), (len(centres),))
     g = np.arange(-1.0, 1.5, step)
     x, y = np.meshgrid(g, g)
     best = np.full(x.shape, -np.inf)
     which = np.full(x.shape, -1)
     for k, (cx, cy) in enumerate(centres):
         d2 = (x - cx) ** 2 + (y - cy) ** 2
-        z = np.where(d2 < radius**2, np.sqrt(np.clip(radius**2 - d2, 0, None)), -np.inf)
+        z = np.where(d2 < radii[k] ** 2, np.sqrt(np.clip(radii[k] ** 2 - d2, 0, None)), -np.inf)
         which = np.where(z > best, k, which)
         best = np.maximum(best, z)
     on = which >= 0
     pts = np.column_stack([x[on], y[on], best[on]])
     c = np.array([(*centres[k], 0.0) for k in which[on]])
-    nrm = (pts - c) / radius
+    nrm = (pts - c) / radii[which[on]][:, None]
     return pts, nrm, which[on]
 
 
@@ -38,10 +39,21 @@ def test_two_touching_boulders_split_at_their_crease():
 def test_one_convex_boulder_stays_whole():
     pts, nrm, _ = _caps([(0.0, 0.0)])
     pieces = split_concave(pts, nrm, np.arange(len(pts)), 0.075, 10.0, 30)
-    assert len(pieces) == 1 and len(pieces[0]) == len(pts)
+    assert len(pieces) == 1 and len(pieces[0]) >= 0.99 * len(pts)  # at most a stray rim point lost
 
 
 def test_zero_angle_turns_the_split_off():
     pts, nrm, _ = _caps([(0.0, 0.0), (0.5, 0.0)])
     pieces = split_concave(pts, nrm, np.arange(len(pts)), 0.075, 0.0, 30)
     assert len(pieces) == 1
+
+
+
+def test_smaller_fragments_beyond_a_crease_are_cut_off():
+    # a 0.6 m boulder with two 0.16 m fragments against it, each under the piece size
+    pts, nrm, which = _caps([(0.0, 0.0), (0.36, 0.0), (-0.3, 0.22)], radius=[0.3, 0.08, 0.08])
+    assert np.isin(which, [1, 2]).sum() > 0.08 * len(pts)
+    pieces = split_concave(pts, nrm, np.arange(len(pts)), 0.075, 10.0, 60)
+    assert len(pieces) == 1
+    assert np.mean(which[pieces[0]] == 0) > 0.98  # the boulder alone ...
+    assert np.sum(which[pieces[0]] == 0) >= 0.97 * np.sum(which == 0)  # ... and all of it

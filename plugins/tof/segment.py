@@ -34,7 +34,11 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    each a candidate of its own — two touching boulders meet in a concave crease even
    where the smoothed small-scale score stays positive across it. The test takes the
    crease normals of ``tof/preprocess`` (0.07 m neighbourhoods; the paper's 0.1 m
-   ones blur a crease across it).
+   ones blur a crease across it). Pieces under ``min_points`` are dropped even when
+   one piece is left (1.4): on a pile of broken rock a candidate runs over creases onto
+   the smaller fragments around it, and three 0.25 m fragments came out as one 0.5 m
+   "boulder" (fragment-pile set: 36 / 32 / 5 -> 37 / 19 / 4; the heap sets 575 / 77 /
+   63 -> 578 / 74 / 60).
 
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
 """
@@ -150,8 +154,11 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     the line joining them: (n_i - n_j) . (p_i - p_j) / |p_i - p_j| < -sin(concavity_deg)
     (the local convexity criterion of Stein et al., CVPR 2014). Points on such an
     edge are removed, the rest split into Euclidean components, and each removed
-    point rejoins the piece nearest to it. Largest piece first. ``graph``: the
-    neighbour graph of all ``pts`` within ``link``, when the caller has it."""
+    point within ``link`` of a piece rejoins the piece nearest to it. Components under
+    ``min_points`` are dropped, also when only one piece is left (since 1.4): they are
+    smaller fragments beyond a crease the candidate ran over. Largest piece first;
+    ``[obj]`` when no component reaches ``min_points``. ``graph``: the neighbour graph
+    of all ``pts`` within ``link``, when the caller has it."""
     if concavity_deg <= 0 or len(obj) < 2 * min_points:
         return [obj]
     P, N = pts[obj], nrm[obj]
@@ -173,7 +180,7 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     _, lab = np.unique(connected_components(links, directed=False)[1][inner], return_inverse=True)
     sizes = np.bincount(lab)
     big = np.flatnonzero(sizes >= min_points)
-    if big.size <= 1:
+    if big.size == 0:
         return [obj]
     piece = -np.ones(len(obj), np.int64)
     keep = np.isin(lab, big)
@@ -252,5 +259,5 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.3", params=SegmentParams, run=run,
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.4", params=SegmentParams, run=run,
               doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")

@@ -144,7 +144,7 @@ def cmd_synth(args) -> int:
 
     t0 = time.perf_counter()
     given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "noise_scale": args.tof_noise_scale,
-             "distance": args.tof_distance, "intensity_units": args.tof_intensity}
+             "distance": args.tof_distance, "intensity_units": args.tof_intensity, "pile": args.tof_pile}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
                 **{k: v for k, v in given.items() if v is not None})
     dt = time.perf_counter() - t0
@@ -296,6 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tof-intensity", choices=["sr4030", "8bit", "unit", "none"], default=None,
                    help="units of the TOF frames' intensity: SR4030-like amplitude (default), 8-bit (/ 40, "
                         "clipped at 255), normalised (/ 10^5), or none (x y z frames)")
+    s.add_argument("--tof-pile", choices=["heap", "fragments"], default=None,
+                   help="the TOF pile: a heap of fines and cobbles with analytic boulders on it (default), or a "
+                        "muck pile deposited fragment by fragment (0.08-1.2 m), z-buffered: a second renderer")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")

@@ -138,7 +138,7 @@ def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quickloo
     ``stereo_noise`` (1/m): rover XYZ range noise sigma = k r^2; ``tof_sensor``: another TOF
     sensor, as ``write_tof``'s ``pixels`` (width, height over the same field of view),
     ``noise_scale``, ``distance`` (m from the heap) and ``intensity_units`` — the
-    robustness sets."""
+    robustness sets — or another ``pile`` (``tof_archive.PILES``)."""
     out = Path(out)
     results = []
     for i in range(rover):

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, render_frame
+from rockcat.synth.tof_fragments import render_fragment_frame
 
 SITES = ("north-pit", "bench-3", "stope-12")
 
@@ -51,15 +52,21 @@ INTENSITY_UNITS = {
 }
 
 
+#: The two synthetic piles: a heap with analytic boulders ray-cast on it (``tof``), and a
+#: muck pile deposited fragment by fragment and z-buffered (``tof_fragments``).
+PILES = {"heap": render_frame, "fragments": render_fragment_frame}
+
+
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
               noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M,
-              intensity_units: str = "sr4030") -> dict:
-    """Render TOF frame ``seed`` into ``out/archive/tof/<site>/<timestamp>/`` with truth, on a
-    sensor of ``pixels`` (width, height) with ``noise_scale`` x the SR4030-like range noise,
-    its intensity in ``intensity_units`` (``INTENSITY_UNITS``)."""
+              intensity_units: str = "sr4030", pile: str = "heap") -> dict:
+    """Render TOF frame ``seed`` of a ``pile`` (``PILES``) into
+    ``out/archive/tof/<site>/<timestamp>/`` with truth, on a sensor of ``pixels`` (width,
+    height) with ``noise_scale`` x the SR4030-like range noise, its intensity in
+    ``intensity_units`` (``INTENSITY_UNITS``)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(50_000 + seed)
-    frame = render_frame(seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
+    frame = PILES[pile](seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
     width, height = pixels
     site = SITES[seed % len(SITES)]
     when = datetime(2026, 3, 1, tzinfo=timezone.utc) + timedelta(hours=int(seed) * 7, minutes=int(rng.integers(0, 60)))
@@ -80,7 +87,7 @@ def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, 
     scene_id = f"tof:{site}/{stamp}/frame_0000"
     (truth_dir / f"{site}_{stamp}_frame_0000.json").write_text(json.dumps({
         "truth_version": 1, "kind": "tof", "scene_id": scene_id, "product_id": f"{site}/{stamp}/frame_0000",
-        "seed": seed, "width": width, "height": height, "range_noise_scale": noise_scale,
+        "seed": seed, "pile": pile, "width": width, "height": height, "range_noise_scale": noise_scale,
         "boulders": frame.boulders, **frame.info,
     }))
     if quicklook:
