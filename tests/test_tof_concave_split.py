@@ -57,3 +57,13 @@ def test_smaller_fragments_beyond_a_crease_are_cut_off():
     assert len(pieces) == 1
     assert np.mean(which[pieces[0]] == 0) > 0.98  # the boulder alone ...
     assert np.sum(which[pieces[0]] == 0) >= 0.97 * np.sum(which == 0)  # ... and all of it
+
+
+def test_a_cluster_of_small_fragments_is_no_candidate():
+    # four 0.16 m fragments side by side, each under the piece size: no boulder among them
+    pts, nrm, which = _caps([(0.0, 0.0), (0.15, 0.0), (0.0, 0.15), (0.15, 0.15)], radius=0.08)
+    assert all(np.sum(which == k) < 60 for k in range(4)) and len(pts) >= 120
+    assert split_concave(pts, nrm, np.arange(len(pts)), 0.075, 10.0, 60) == []
+    # one object of the same size with a crease or two on it stays whole
+    one, one_nrm, _ = _caps([(0.0, 0.0)], radius=0.2)
+    assert len(split_concave(one, one_nrm, np.arange(len(one)), 0.075, 10.0, 300)[0]) >= 0.99 * len(one)

@@ -38,7 +38,11 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    one piece is left (1.4): on a pile of broken rock a candidate runs over creases onto
    the smaller fragments around it, and three 0.25 m fragments came out as one 0.5 m
    "boulder" (fragment-pile set: 36 / 32 / 5 -> 37 / 19 / 4; the heap sets 575 / 77 /
-   63 -> 578 / 74 / 60).
+   63 -> 578 / 74 / 60). A candidate the creases cut into pieces that are all under
+   ``min_points`` is a cluster of small fragments and is dropped, unless its largest
+   piece holds ``whole_share`` (0.8) of it — one object with a few crease points
+   (1.4; fragment piles 36 / 24 / 6 -> 36 / 19 / 6 and 84 / 66 / 16 -> 84 / 43 / 16,
+   the heap sets unchanged).
 
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
 """
@@ -73,6 +77,7 @@ class SegmentParams:
     max_seeds: int = field(default=2000, metadata={"help": "seeds tried per feature size at most"})
     release_beyond_creases: bool = field(default=True, metadata={"help": "unflag watershed points beyond the creases around the candidate, and those steps 5-7 cut off"})
     concavity_deg: float = field(default=10.0, metadata={"help": "split candidates at creases concave by more than this (deg; 0 off)"})
+    whole_share: float = field(default=0.8, metadata={"help": "creases cut a candidate into pieces all under min_points: kept whole when the largest holds this share, else dropped"})
 
 
 def watershed(seed: int, score: np.ndarray, indptr: np.ndarray, indices: np.ndarray, blocked: np.ndarray,
@@ -147,7 +152,7 @@ def _nearest_within(targets: np.ndarray, queries: np.ndarray, link: float) -> tu
 
 
 def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float, concavity_deg: float,
-                  min_points: int, graph: sparse.csr_matrix | None = None) -> list[np.ndarray]:
+                  min_points: int, graph: sparse.csr_matrix | None = None, whole_share: float = 0.8) -> list[np.ndarray]:
     """Return ``obj`` cut at its concave creases, as pieces of at least ``min_points``.
 
     Two neighbours (within ``link``) meet concavely when their normals converge along
@@ -156,9 +161,11 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     edge are removed, the rest split into Euclidean components, and each removed
     point within ``link`` of a piece rejoins the piece nearest to it. Components under
     ``min_points`` are dropped, also when only one piece is left (since 1.4): they are
-    smaller fragments beyond a crease the candidate ran over. Largest piece first;
-    ``[obj]`` when no component reaches ``min_points``. ``graph``: the neighbour graph
-    of all ``pts`` within ``link``, when the caller has it."""
+    smaller fragments beyond a crease the candidate ran over. Largest piece first.
+    When no component reaches ``min_points``: ``[obj]`` if the largest holds
+    ``whole_share`` of the points off the creases (one object, a few crease points on
+    it), else ``[]`` (a cluster of small fragments). ``graph``: the neighbour graph of
+    all ``pts`` within ``link``, when the caller has it."""
     if concavity_deg <= 0 or len(obj) < 2 * min_points:
         return [obj]
     P, N = pts[obj], nrm[obj]
@@ -180,8 +187,8 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     _, lab = np.unique(connected_components(links, directed=False)[1][inner], return_inverse=True)
     sizes = np.bincount(lab)
     big = np.flatnonzero(sizes >= min_points)
-    if big.size == 0:
-        return [obj]
+    if big.size == 0:  # one object with a few crease points, or a cluster of small fragments
+        return [obj] if sizes.max() >= whole_share * inner.size else []
     piece = -np.ones(len(obj), np.int64)
     keep = np.isin(lab, big)
     piece[inner[keep]] = lab[keep]
@@ -240,8 +247,9 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
                 obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
                 obj = remove_bridges(pts, obj, link, p.bridge_k, graph)
                 if len(obj) >= p.min_points:
-                    pieces = split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph)
-                    kept = np.concatenate(pieces)
+                    pieces = split_concave(pts, crease_nrm, obj, link, p.concavity_deg, p.min_points, graph,
+                                           p.whole_share)
+                    kept = np.concatenate(pieces) if pieces else obj[:0]
             if p.release_beyond_creases:  # the convex points beyond what is kept: a neighbour's surface
                 flagged[_beyond(pts, region, kept, small_scale, link)] = False
                 flagged[seed] = True

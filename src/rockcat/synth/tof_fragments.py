@@ -28,7 +28,8 @@ EXTENT_M = 3.5  # the grid spans +-EXTENT_M around the heap's axis; flat ground 
 FRAGMENT_SIZES_M = (0.08, 0.4)
 FRAGMENT_EXPONENT = 2.5  # number density of fragment sizes ~ d^-exponent
 BOULDER_SIZES_M = (0.4, 1.2)
-FINES_SMOOTH_M = 0.15  # the fines' surface: the pile's, smoothed by a Gaussian of this sigma ...
+FINES_WINDOW_M = 0.55  # the fines' surface: a low percentile of the pile's over this window, ...
+FINES_SMOOTH_M = 0.15  # ... smoothed by a Gaussian of this sigma ...
 FINES_BELOW_M = (0.08, 0.2)  # ... and lowered by this much
 
 
@@ -204,10 +205,10 @@ def render_fragment_frame(seed: int, mound: bool | None = None, pixels: tuple[in
         z = _deposit(top, hull, xy, settle)
         if z is not None:
             frags.append({"kind": kind, "d": d, "hull": hull, "centre": np.array([xy[0], xy[1], z])})
-    # fines fill the gaps between fragments and bank against them: the surface, clipped to
-    # its local median (a big rock does not raise the fines around it), smoothed over
-    # FINES_SMOOTH_M, less a depth that varies over the pile
-    coarse = ndimage.median_filter(top[::5, ::5], size=int(2 * FINES_SMOOTH_M / (5 * CELL_M)) | 1)
+    # fines fill the gaps between fragments and bank against them: a low percentile of the
+    # surface over FINES_WINDOW_M (the fines settle among the fragments, they do not climb
+    # a big rock), smoothed over FINES_SMOOTH_M, less a depth that varies over the pile
+    coarse = ndimage.percentile_filter(top[::5, ::5], 20, size=int(FINES_WINDOW_M / (5 * CELL_M)) | 1)
     level = np.minimum(top, ndimage.zoom(coarse, n / coarse.shape[0], order=1)[:n, :n])
     below = ndimage.zoom(rng.uniform(*FINES_BELOW_M, size=(8, 8)), n / 8, order=1)[:n, :n]
     fines = np.maximum(base, ndimage.gaussian_filter(level, FINES_SMOOTH_M / CELL_M) - below)
