@@ -16,10 +16,13 @@ Per boulder, from its loaded points (sensor frame, metres): ``point_indices``
 (row-major into the raw organized frame), the 3D centroid, ``range_m`` from the
 sensor, the three principal dimensions of its oriented bounding box (PCA axes,
 1st-99th percentile extents; ``length_m`` >= ``width_m`` >= ``height_m``,
-``diameter_m`` = the middle one) — with ``mirror_hidden`` of the visible points plus
-their mirror image about the silhouette plane (``completed``: the sensor sees only
-the front; the visible surface's own box is a lower bound, 45 % short in its third
-dimension on the synthetic piles, the completed one 10 %), ``volume_m3`` = convex-hull volume of the visible
+``diameter_m`` = the middle one) — with ``mirror_hidden`` the silhouette's two extents
+and the depth along the line of sight doubled, as if the hidden back mirrored the
+front, up to the silhouette's longest extent (``completed_dims``; the visible
+surface's own box is a lower bound, 45 % short in its third dimension on the
+synthetic piles, the completed one 10 %; since 1.6 the doubled depth no longer makes a
+fragment's receding top face a phantom length: of the 43 false positives of a
+fragment-pile set, 23 measured under 0.4 m visibly), ``volume_m3`` = convex-hull volume of the visible
 points — a lower bound, since only the visible surface is seen — the mean score, the
 point count (``area_px``), the feature size it was found at, and its footprint in the
 organized image (bounding box, centroid, boundary polygon).
@@ -93,17 +96,23 @@ def principal_dims(P: np.ndarray) -> list[float]:
     return out + [0.0] * (3 - len(out))
 
 
-def completed(P: np.ndarray) -> np.ndarray:
-    """Return the visible points plus their mirror image about the silhouette plane:
-    the plane perpendicular to the line of sight (sensor at the origin) through the
-    95th percentile of the points' depths, where the visible surface turns away. A
-    sensor sees the front of a boulder; for a blocky fragment the back is about the
-    front's mirror image, so the exposed solid's depth is about twice what is seen."""
+def completed_dims(P: np.ndarray) -> list[float]:
+    """Return the principal dimensions (m, largest first) of a boulder's exposed solid
+    from its visible points ``P`` (sensor at the origin). Across the line of sight the
+    sensor sees the whole silhouette: its extents along its principal axes (1-99 %
+    ranges of the points projected on the plane perpendicular to the mean line of
+    sight). Along the line of sight it sees the front only: for a blocky fragment the
+    back is about the front's mirror image about the silhouette plane (through the
+    95th percentile of the depths, where the surface turns away), so the depth is twice
+    the visible one — at most the silhouette's longest extent: a face receding along
+    the line of sight (a fragment's top seen at a grazing angle) would otherwise double
+    into a length the rock does not have."""
     v = P.mean(axis=0)
     v = v / np.linalg.norm(v)
     d = P @ v
-    rim = np.percentile(d, 95)
-    return np.vstack([P, P + (2.0 * (rim - d))[:, None] * v])
+    across = principal_dims(P - np.outer(d, v))[:2]
+    depth = min(2.0 * float(np.percentile(d, 95) - np.percentile(d, 1)), across[0])
+    return sorted([depth, *across], reverse=True)
 
 
 def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
@@ -137,7 +146,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         P = xyz[sel]
         idx = np.sort(raw[sel]).astype(np.int32)
         c = P.mean(axis=0)
-        dims = principal_dims(completed(P) if p.mirror_hidden and len(P) >= 4 else P)
+        dims = completed_dims(P) if p.mirror_hidden and len(P) >= 4 else principal_dims(P)
         try:
             vol = float(ConvexHull(P).volume) if len(P) >= 4 else float("nan")
         except QhullError:
@@ -171,5 +180,5 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.5", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.6", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")
