@@ -39,6 +39,30 @@ class TofFrame:
     info: dict[str, Any] = field(default_factory=dict)
 
 
+def focal(width: int, height: int) -> tuple[float, float]:
+    """Return the focal lengths (pixels) across and down a ``width`` x ``height`` frame
+    over the SR4030's field of view."""
+    return (width / 2) / np.tan(np.radians(HFOV / 2)), (height / 2) / np.tan(np.radians(VFOV / 2))
+
+
+def pixel_rays(width: int, height: int) -> np.ndarray:
+    """Return each pixel's unit ray (height, width, 3) in the sensor frame (x right, y down, z forward)."""
+    fx, fy = focal(width, height)
+    uu, vv = np.meshgrid((np.arange(width) - (width - 1) / 2) / fx, (np.arange(height) - (height - 1) / 2) / fy)
+    rays = np.stack([uu, vv, np.ones_like(uu)], -1)
+    return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+
+
+def exposed_dims(points: np.ndarray) -> list[float]:
+    """Return the truth's principal dimensions (m, largest first) of a boulder's exposed
+    surface ``points``: full extents along their principal axes (zeros for 10 points or fewer)."""
+    if len(points) <= 10:
+        return [0.0, 0.0, 0.0]
+    c = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
+    return sorted(np.ptp((points - c) @ vt.T, axis=0).tolist(), reverse=True)
+
+
 def _sensor(rng, aim_height, distance=SENSOR_DISTANCE_M):
     dist = rng.uniform(*distance)
     height = rng.uniform(2.0, 2.8)  # machine-mounted, looking down at the pile face
@@ -112,12 +136,7 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
         solids.append({"centre": centre, "axes": ax, "rot": rot_b, "facets": fac, "nf": len(f), "d": d,
                        "embed": embed, "mound": is_mound,
                        "refl": rng.uniform(0.25, 0.35) if is_mound else rng.uniform(0.8, 1.2)})
-    # rays
-    u = (np.arange(width) - (width - 1) / 2) / ((width / 2) / np.tan(np.radians(HFOV / 2)))
-    v = (np.arange(height) - (height - 1) / 2) / ((height / 2) / np.tan(np.radians(VFOV / 2)))
-    uu, vv = np.meshgrid(u, v)
-    dirs_s = np.stack([uu, vv, np.ones_like(uu)], -1)
-    dirs_s /= np.linalg.norm(dirs_s, axis=-1, keepdims=True)
+    dirs_s = pixel_rays(width, height)
     dirs = dirs_s.reshape(-1, 3) @ rot.T
     # the ground beyond the heightmap is flat (edge value 0 there)
     depth = heightmap.cast(pos, dirs, hm, x0, y0, cell, slope, 15.0)
@@ -187,12 +206,7 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
         above = np.array([-p[2] > surface(p[0], p[1]) for p in surf])
         exposed = surf[above]
         idx = np.flatnonzero(inst.ravel() == b + 1)
-        dims = [0.0, 0.0, 0.0]
-        if len(exposed) > 10:
-            cen_e = exposed.mean(axis=0)
-            _, _, vt = np.linalg.svd(exposed - cen_e, full_matrices=False)
-            proj = (exposed - cen_e) @ vt.T
-            dims = sorted((np.ptp(proj, axis=0)).tolist(), reverse=True)
+        dims = exposed_dims(exposed)
         centre_s = (s["centre"] - pos) @ rot  # sensor frame
         boulders.append({
             "id": b + 1, "mound": bool(s["mound"]), "point_indices": idx.tolist(),

@@ -20,7 +20,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull
 
-from rockcat.synth.tof import HFOV, HEIGHT, SENSOR_DISTANCE_M, VFOV, WIDTH, TofFrame, _sensor
+from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, TofFrame, _sensor, exposed_dims, focal, pixel_rays
 
 CELL_M = 0.01  # deposition grid
 FINES_CELL = 2  # the fines' surface is drawn on every second deposition cell
@@ -212,15 +212,13 @@ def render_fragment_frame(seed: int, mound: bool | None = None, pixels: tuple[in
     level = np.minimum(top, ndimage.zoom(coarse, n / coarse.shape[0], order=1)[:n, :n])
     below = ndimage.zoom(rng.uniform(*FINES_BELOW_M, size=(8, 8)), n / 8, order=1)[:n, :n]
     fines = np.maximum(base, ndimage.gaussian_filter(level, FINES_SMOOTH_M / CELL_M) - below)
-    frame = _image(frags, fines, pos, rot, width, height, noise_scale, want_mound, rng)
-    frame.info.update({"heap_height_m": heap_h, "heap_radius_m": heap_r, "fragments": len(frags),
-                       "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})
-    frame.boulders[:] = _truth(frags, fines, frame.instance, pos, rot, width, height)
-    return frame
-
-
-def _focal(width: int, height: int) -> tuple[float, float]:
-    return (width / 2) / np.tan(np.radians(HFOV / 2)), (height / 2) / np.tan(np.radians(VFOV / 2))
+    xyz, inten, inst = _image(frags, fines, pos, rot, width, height, noise_scale, rng)
+    s2w = np.eye(4)
+    s2w[:3, :3], s2w[:3, 3] = rot, pos
+    return TofFrame(xyz=xyz, intensity=inten, instance=inst, sensor_to_world=s2w,
+                    boulders=_truth(frags, fines, inst, pos, rot, width, height),
+                    info={"pile": "fragments", "mound": want_mound, "heap_height_m": heap_h, "heap_radius_m": heap_r,
+                          "fragments": len(frags), "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})
 
 
 def _world_hull(f: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -229,9 +227,10 @@ def _world_hull(f: dict) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([p[:, 0], p[:, 1], -p[:, 2]]), f["hull"].simplices
 
 
-def _image(frags, fines, pos, rot, width, height, noise_scale, want_mound, rng) -> TofFrame:
+def _image(frags, fines, pos, rot, width, height, noise_scale, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Z-buffer the fragments and the fines into an organized frame with the SR4030-like
-    amplitude, range noise, flying pixels at range jumps and stray returns."""
+    amplitude, range noise, flying pixels at range jumps and stray returns; returns xyz
+    (height, width, 3; sensor metres, NaN: no return), intensity and the truth instance."""
     verts, tris, ids = [], [], []
     base = 0
     fv, ft = _grid_triangles(fines, FINES_CELL)
@@ -241,14 +240,12 @@ def _image(frags, fines, pos, rot, width, height, noise_scale, want_mound, rng) 
         ids.append(np.full(len(t), k, np.int64))
         base += len(v)
     sensor = (np.concatenate(verts) - pos) @ rot
-    fx, fy = _focal(width, height)
+    fx, fy = focal(width, height)
     rng_img = np.full((height, width), np.inf)
     id_img = np.zeros((height, width), np.int64)
     cos_img = np.zeros((height, width))
     _raster(sensor, np.concatenate(tris), np.concatenate(ids), width, height, fx, fy, rng_img, id_img, cos_img)
-    uu, vv = np.meshgrid((np.arange(width) - (width - 1) / 2) / fx, (np.arange(height) - (height - 1) / 2) / fy)
-    dirs_s = np.stack([uu, vv, np.ones_like(uu)], -1)
-    dirs_s /= np.linalg.norm(dirs_s, axis=-1, keepdims=True)
+    dirs_s = pixel_rays(width, height)
     down = (dirs_s @ rot.T)[..., 2]
     t_ground = np.where(down > 1e-6, -pos[2] / np.maximum(down, 1e-6), np.inf)
     ground = ~np.isfinite(rng_img) & (t_ground < 15.0)  # flat ground beyond the grid
@@ -279,10 +276,7 @@ def _image(frags, fines, pos, rot, width, height, noise_scale, want_mound, rng) 
     inst = np.where(stray, 0, inst)
     xyz = np.where(np.isfinite(noisy)[..., None], dirs_s * noisy[..., None], np.nan).astype(np.float32)
     inten = np.where(np.isfinite(noisy), inten, 0).astype(np.float32)
-    s2w = np.eye(4)
-    s2w[:3, :3], s2w[:3, 3] = rot, pos
-    return TofFrame(xyz=xyz, intensity=inten, instance=inst, boulders=[], sensor_to_world=s2w,
-                    info={"pile": "fragments", "mound": want_mound})
+    return xyz, inten, inst
 
 
 def _surface_samples(hull: ConvexHull, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -314,7 +308,7 @@ def _truth(frags, fines, instance, pos, rot, width, height) -> list[dict]:
     seen = np.bincount(flat, minlength=len(frags) + 1)
     centres = np.array([f["centre"] for f in frags])
     sizes = np.array([f["d"] for f in frags])
-    fx, fy = _focal(width, height)
+    fx, fy = focal(width, height)
     out = []
     for k, f in enumerate(frags, start=1):
         if f["d"] < 0.15 or seen[k] == 0:
@@ -326,12 +320,7 @@ def _truth(frags, fines, instance, pos, rot, width, height) -> list[dict]:
             if o != k - 1:
                 eq = frags[o]["hull"].equations
                 free &= ~np.all((pts - frags[o]["centre"]) @ eq[:, :3].T + eq[:, 3] <= 0, axis=1)
-        exposed = pts[free]
-        dims = [0.0, 0.0, 0.0]
-        if len(exposed) > 10:
-            c = exposed.mean(axis=0)
-            _, _, vt = np.linalg.svd(exposed - c, full_matrices=False)
-            dims = sorted(np.ptp((exposed - c) @ vt.T, axis=0).tolist(), reverse=True)
+        dims = exposed_dims(pts[free])
         alone_rng = np.full((height, width), np.inf)
         alone_id = np.zeros((height, width), np.int64)
         v, t = _world_hull(f)
