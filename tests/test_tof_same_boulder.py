@@ -54,3 +54,14 @@ def test_a_neighbour_touching_a_taken_boulder_stays_a_boulder_of_its_own():
     label = run(_state(pts, [(0.3, a), (0.2, np.concatenate([b, edge]))]), ClassifyParams())["boulder"].values
     assert label.max() == 2
     assert (label[a] == 1).all() and (label[b] == 2).all()
+
+
+def test_a_fuller_view_mostly_taken_already_still_joins():
+    """The part taken first holds over half of the fuller view (max_overlap): the
+    fuller view is still that boulder, and its free points join it (since 1.12)."""
+    pts, (a, _) = _two_domes()
+    part = a[pts[a, 0] < 0.03]
+    assert 0.5 < len(part) / len(a) < 0.7
+    label = run(_state(pts, [(0.3, part), (0.2, a)]), ClassifyParams())["boulder"].values
+    assert label.max() == 1
+    assert (label[a] == 1).all()

@@ -8,7 +8,10 @@ mostly (``max_overlap``) on already claimed points is the same boulder again, an
 (since 1.9) is one that holds most (``max_overlap``) of an accepted boulder: a fuller
 view of it found at another feature size, whose unclaimed points then join that
 boulder (one 0.68 m boulder had been reported twice, as a 0.3 m candidate and the
-0.2 m candidate around it).
+0.2 m candidate around it) — since 1.12 also when over half of the fuller view is
+claimed already: the part found first then claimed the boulder's middle, and the rest
+of it was dropped with the fuller view (fragment piles 327 / 81 / 69 -> 332 / 82 / 64,
+the heap's 192 frames 578 / 71 / 60 -> 579 / 67 / 59).
 
 Beyond the paper, on by default: a boulder stands out of the pile. The pile around a
 candidate is the lower envelope of the coarse points within ``ring_m`` outside it: a
@@ -223,11 +226,11 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     sizes_out, scores_out = [], []
     for _, _, members, mean_score, size in cands:
         taken = label[members] > 0
-        if taken.mean() > p.max_overlap:
-            continue
         same = _holds_most_of(label, members[taken], p.max_overlap)
         if same:  # a fuller view of a boulder already taken: its free points join it
             label[members[~taken]] = same
+            continue
+        if taken.mean() > p.max_overlap:
             continue
         sizes_out.append(size)
         scores_out.append(mean_score)
@@ -240,5 +243,5 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.11", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.12", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), sizes largest first, optional intensity test")
