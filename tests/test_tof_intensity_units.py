@@ -64,8 +64,11 @@ def test_a_frame_in_other_units_finds_the_same_boulders(frame, units, rescale):
     found = [np.asarray(p) for p in state["point_indices"].values]
     expected = [np.asarray(p) for p in base["point_indices"].values]
     assert len(expected) >= 3
-    assert len(found) == len(expected)
-    assert all(max(_iou(e, f) for f in found) >= 0.5 for e in expected)
+    assert all(max(_iou(e, f) for f in found) >= 0.5 for e in expected)  # every detection found again
+    # and no other oversize boulder: the filter's other threshold may let a fragment
+    # under 0.4 m through (one of 0.36 m in 8-bit units), not a boulder
+    oversize = [f for f, length in zip(found, state["length_m"].values) if length >= 0.4]
+    assert all(max(_iou(f, e) for e in expected) >= 0.5 for f in oversize)
     (note,) = state.attrs["notes"]
     assert note.startswith("intensity: median return") and "other units" in note
     # the absolute rule, named explicitly, refuses the frame and says what to set

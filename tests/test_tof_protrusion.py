@@ -110,18 +110,20 @@ def _state(height: float, score: float, radius: float = 0.25):
 
 
 def test_classify_combines_the_score_and_protrusion_tests():
+    from dataclasses import replace
+
     from rockcat.plugins.tof.classify import ClassifyParams, run
 
-    p = ClassifyParams()
+    p = ClassifyParams(max_crease_share=0.0)  # the state has no normals: the crease test is test_tof_crease_share.py's
     assert run(_state(0.25, 2.0), p)["boulder"].values.max() == 1  # convex and standing out
     assert run(_state(0.08, 2.0), p)["boulder"].values.max() == 0  # passes 1 sigma, does not protrude
     assert run(_state(0.25, 0.5), p)["boulder"].values.max() == 1  # nearly flush: under 1 sigma, protrudes
-    assert run(_state(0.25, 0.5), ClassifyParams(accept_protrusion_m=0))["boulder"].values.max() == 0  # paper
+    assert run(_state(0.25, 0.5), replace(p, accept_protrusion_m=0))["boulder"].values.max() == 0  # paper
     assert run(_state(0.25, -1.0), p)["boulder"].values.max() == 0  # not convex
     assert run(_state(0.2, 2.0, radius=0.5), p)["boulder"].values.max() == 0  # a low sheet, 1 m wide
-    assert run(_state(0.2, 2.0, radius=0.5), ClassifyParams(min_rise_ratio=0))["boulder"].values.max() == 1
+    assert run(_state(0.2, 2.0, radius=0.5), replace(p, min_rise_ratio=0))["boulder"].values.max() == 1
     # the acceptance works on its own too (rejection off)
-    assert run(_state(0.25, 0.5), ClassifyParams(min_protrusion_m=0))["boulder"].values.max() == 1
+    assert run(_state(0.25, 0.5), replace(p, min_protrusion_m=0))["boulder"].values.max() == 1
 
 
 def _dome_cut_by_the_frame(height: float = 0.3, radius: float = 0.3):

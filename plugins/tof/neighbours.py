@@ -215,3 +215,27 @@ def graph_watershed(seed: int, score: np.ndarray, indptr: np.ndarray, indices: n
                 out[tail] = b
                 tail += 1
     return out[:tail].copy()
+
+
+def concave_pairs(points: np.ndarray, normals: np.ndarray, i: np.ndarray, j: np.ndarray,
+                  concavity_deg: float) -> np.ndarray:
+    """Return whether each neighbour pair (``i``, ``j``) meets concavely: the normals
+    converge along the line joining the points, (n_i - n_j) . (p_i - p_j) / |p_i - p_j|
+    < -sin(concavity_deg) (the local convexity criterion of Stein et al., CVPR 2014)."""
+    d = points[i] - points[j]
+    length = np.linalg.norm(d, axis=1)
+    conv = np.einsum("ij,ij->i", normals[i] - normals[j], d) / np.maximum(length, 1e-12)
+    return (conv < -np.sin(np.radians(concavity_deg))) & (length > 0)
+
+
+def concave_share(points: np.ndarray, normals: np.ndarray, link: float, concavity_deg: float) -> float:
+    """Return the share of ``points`` with a neighbour within ``link`` (m) that it meets
+    concavely (``concave_pairs``): near 0 on one convex object, the junctions between
+    touching objects add to it."""
+    if len(points) < 2:
+        return 0.0
+    i, j = pairs_within(points, link)
+    crease = np.zeros(len(points), bool)
+    crease[i[concave_pairs(points, normals, i, j, concavity_deg)]] = True
+    return float(crease.mean())
+

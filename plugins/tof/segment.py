@@ -17,7 +17,13 @@ false-candidate test (mean score > ``count_sigma`` x the pile's score deviation;
    clear view was lost so: in the central cluster of the boulder beside it, then cut
    off by Algorithm 2, and never seeded);
 3. boundary removal: points with a negative score at the small ``boundary_size_m``
-   (concave creases between a boulder and the pile) leave the region;
+   (concave creases between a boulder and the pile) leave the region — since 1.5
+   (``boundary_sigma``, ours) a score under -0.3 x the pile's small-scale deviation: a
+   flat face scores 0 plus what the range noise adds, under 0 about as often as over
+   it, and the paper's rule took half of a flat face for creases (a 0.94 m boulder on
+   the fragment pile lost 36 % of its points so and was found as two faces; on a
+   noisy block in ``test_tof_boundary_noise.py`` the rule takes 51 % of the top face,
+   the margin none, and both the whole crease at its foot);
 4. the central Euclidean cluster (the one holding the seed, or the largest) with at
    least ``min_points``;
 5. iterative individual scoring (Algorithm 2): each point's cosine between its
@@ -59,7 +65,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from rockcat.plugin import Stage
-from rockcat.plugins.tof.neighbours import components, graph_components, graph_watershed, oversize_score, pairs_within
+from rockcat.plugins.tof.neighbours import (components, concave_pairs, graph_components, graph_watershed,
+                                            oversize_score, pairs_within)
 
 
 @dataclass(frozen=True)
@@ -70,6 +77,7 @@ class SegmentParams:
     jump_voxels: float = field(default=2.5, metadata={"help": "watershed / cluster link distance (x coarse voxel)"})
     max_rise: float = field(default=0.10, metadata={"help": "watershed: largest allowed rise (fraction of |score|)"})
     boundary_size_m: float = field(default=0.1, metadata={"help": "small scale for boundary removal (m)"})
+    boundary_sigma: float = field(default=0.3, metadata={"help": "boundary removal: score below -this x the pile's small-scale std (0: the paper's < 0)"})
     min_points: int = field(default=30, metadata={"help": "smallest candidate (coarse points)"})
     removal_fraction: float = field(default=0.1, metadata={"help": "Algorithm 2: share of negative points removed per pass"})
     bridge_k: float = field(default=1.5, metadata={"help": "Algorithm 3: bridge when neighbours < mean / k"})
@@ -174,11 +182,8 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     else:
         sub = graph[obj][:, obj].tocoo()
         i, j = sub.row.astype(np.int64), sub.col.astype(np.int64)
-    d = P[i] - P[j]
-    length = np.linalg.norm(d, axis=1)
-    conv = np.einsum("ij,ij->i", N[i] - N[j], d) / np.maximum(length, 1e-12)
     crease = np.zeros(len(obj), bool)
-    crease[i[(conv < -np.sin(np.radians(concavity_deg))) & (length > 0)]] = True
+    crease[i[concave_pairs(P, N, i, j, concavity_deg)]] = True
     inner = np.flatnonzero(~crease)
     if inner.size == 0:
         return [obj]
@@ -199,11 +204,18 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
     return [np.sort(obj[piece == b]) for b in big[np.argsort(-sizes[big])]]
 
 
-def _beyond(pts: np.ndarray, region: np.ndarray, obj: np.ndarray, small_scale: np.ndarray, link: float) -> np.ndarray:
+def boundary_points(small_scale: np.ndarray, sigma: float) -> np.ndarray:
+    """Return the points boundary removal takes out: a small-scale score under
+    -``sigma`` x the pile's small-scale deviation (the paper: under 0). A flat face
+    scores 0 plus the range noise's share, about as often under 0 as over it."""
+    return small_scale < -sigma * small_scale.std()
+
+
+def _beyond(pts: np.ndarray, region: np.ndarray, obj: np.ndarray, convex: np.ndarray, link: float) -> np.ndarray:
     """Return the points of a watershed ``region`` beyond the creases around its
-    central cluster ``obj``: convex (small-scale score >= 0) points not in it and not
+    central cluster ``obj``: ``convex`` points (not boundary points) not in it and not
     within ``link`` of it — another object's surface the watershed ran onto."""
-    rest = region[(small_scale[region] >= 0) & ~np.isin(region, obj)]
+    rest = region[convex[region] & ~np.isin(region, obj)]
     if rest.size == 0 or obj.size == 0:
         return rest
     near, _ = _nearest_within(pts[obj], pts[rest], link)
@@ -221,6 +233,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     i, j = pairs_within(pts, link, tree)
     graph = sparse.csr_matrix((np.ones(len(i), bool), (i, j)), shape=(n, n))
     small_scale = oversize_score(pts, nrm, p.boundary_size_m)
+    convex = ~boundary_points(small_scale, p.boundary_sigma)  # step 3
     height = pts @ up
     sizes, members, seeds = [], [], []
     for si, r in enumerate(state["size"].values):
@@ -241,7 +254,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
             seed = int(seed)
             region = watershed(seed, score, graph.indptr, graph.indices, flagged, p.max_rise)
             flagged[region] = True
-            obj = central_cluster(pts, region[small_scale[region] >= 0], link, seed, graph)
+            obj = central_cluster(pts, region[convex[region]], link, seed, graph)
             kept, pieces = obj, []  # a candidate dropped by steps 5-6 keeps its central cluster
             if len(obj) >= p.min_points:
                 obj = individual_scoring(pts, nrm, obj, p.removal_fraction, p.min_points)
@@ -251,7 +264,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
                                            p.whole_share)
                     kept = np.concatenate(pieces) if pieces else obj[:0]
             if p.release_beyond_creases:  # the convex points beyond what is kept: a neighbour's surface
-                flagged[_beyond(pts, region, kept, small_scale, link)] = False
+                flagged[_beyond(pts, region, kept, convex, link)] = False
                 flagged[seed] = True
             for piece in pieces:
                 sizes.append(float(r))
@@ -267,5 +280,5 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.4", params=SegmentParams, run=run,
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.5", params=SegmentParams, run=run,
               doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")
