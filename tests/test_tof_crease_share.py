@@ -7,28 +7,11 @@ import xarray as xr
 
 from rockcat.plugins.tof.classify import ClassifyParams, run
 from rockcat.plugins.tof.neighbours import concave_share
+from tests.test_tof_concave_split import _caps
 
 
-def _caps(centres, radius: float, step: float = 0.02):
-    """The upper surface of spheres of ``radius`` (m) centred at height 0 on ``centres``,
-    seen from above and sampled every ``step`` m; returns points and outward unit normals."""
-    g = np.arange(-0.6, 0.9, step)
-    x, y = np.meshgrid(g, g)
-    best = np.full(x.shape, -np.inf)
-    which = np.full(x.shape, -1)
-    for k, (cx, cy) in enumerate(centres):
-        d2 = (x - cx) ** 2 + (y - cy) ** 2
-        z = np.where(d2 < radius**2, np.sqrt(np.clip(radius**2 - d2, 0, None)), -np.inf)
-        which = np.where(z > best, k, which)
-        best = np.maximum(best, z)
-    on = which >= 0
-    pts = np.column_stack([x[on], y[on], best[on]])
-    centre = np.array([(*centres[k], 0.0) for k in which[on]])
-    return pts, (pts - centre) / radius
-
-
-ONE = _caps([(0.15, 0.15)], 0.3)  # one 0.6 m boulder
-FOUR = _caps([(0.0, 0.0), (0.26, 0.0), (0.0, 0.26), (0.26, 0.26)], 0.15)  # four 0.3 m fragments
+ONE = _caps([(0.15, 0.15)], 0.3)[:2]  # one 0.6 m boulder: points, normals
+FOUR = _caps([(0.0, 0.0), (0.26, 0.0), (0.0, 0.26), (0.26, 0.26)], 0.15)[:2]  # four 0.3 m fragments
 
 
 def test_one_convex_boulder_has_no_crease():
