@@ -51,14 +51,14 @@ first); those accepted by protrusion alone come after, the largest first, so tha
 piece of a boulder found at a larger feature size does not claim it before the whole.
 
 Beyond the paper, since 1.13: a candidate more than ``max_crease_share`` (0.3) of
-whose points meet a neighbour within ``crease_link_m`` (0.075 m) in a concave crease —
-normals converging by more than ``concavity_deg`` (10 deg) along the line joining them,
-tof/segment's concave-split test on the crease normals of tof/preprocess — is a
-cluster of fragments whose junctions the split did not cut through. One convex
-boulder has hardly any such points (a sphere's cap none; the median share over 208
-boulders found on two fragment-pile sets 0.06), while each junction of a cluster adds
-a band of them (four touching 0.3 m caps: 0.36; the 40 false positives of those sets
-0.17, 16 of them over 0.3 against 4 boulders). Set 0 to turn the test off, or raise
+whose points meet a neighbour within ``jump_voxels`` (2.5) coarse voxels (0.075 m) in
+a concave crease — normals converging by more than ``concavity_deg`` (10 deg) along
+the line joining them, tof/segment's concave-split test on the crease normals of
+tof/preprocess — is a cluster of fragments whose junctions the split did not cut
+through. One convex boulder has hardly any such points (a sphere's cap none; the
+median share over 208 boulders found on two fragment-pile sets 0.06), while each
+junction of a cluster adds a band of them (four touching 0.3 m caps: 0.36; the 40
+false positives of those sets 0.17, 16 of them over 0.3 against 4 boulders). Set 0 to turn the test off, or raise
 it, for boulders with rough, pitted fracture faces.
 
 Optional, off by default: a candidate whose visible part is a sheet — its
@@ -109,7 +109,7 @@ class ClassifyParams:
     wide_ring_m: float = field(default=0.3, metadata={"help": "a sparse ring is taken out to this width (m; <= ring_m: not widened)"})
     min_flatness: float = field(default=0.0, metadata={"help": "smallest/largest principal extent at least (0: off)"})
     max_crease_share: float = field(default=0.3, metadata={"help": "share of points on a concave crease at most (0: off)"})
-    crease_link_m: float = field(default=0.075, metadata={"help": "crease test: neighbours within this (m)"})
+    jump_voxels: float = field(default=2.5, metadata={"help": "crease test: neighbours within this (x coarse voxel), as in tof/segment"})
     concavity_deg: float = field(default=10.0, metadata={"help": "crease test: normals converging by more (deg)"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
     min_reflectivity_ratio: float = field(default=0.7, metadata={"help": "median reflectivity / the cloud median at least"})
@@ -206,6 +206,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     cpts = state["cxyz"].values.astype(float)
     crease_nrm = (state["ccrease_normal" if "ccrease_normal" in state else "cnormal"].values.astype(float)
                   if p.max_crease_share > 0 else None)  # the crease normals of tof/preprocess
+    link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
     tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
     up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
     border = frame_border(state) if tree is not None else None  # only the protrusion test needs it
@@ -230,7 +231,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         if ok and p.min_flatness > 0 and dims is not None:
             ok &= dims[2] >= p.min_flatness * dims[0]
         if ok and p.max_crease_share > 0:
-            ok &= concave_share(cpts[members], crease_nrm[members], p.crease_link_m, p.concavity_deg) <= p.max_crease_share
+            ok &= concave_share(cpts[members], crease_nrm[members], link, p.concavity_deg) <= p.max_crease_share
         if ok and refl is not None and float(np.median(refl[members])) < p.min_reflectivity_ratio * pile_refl:
             ok = False
             dirt[members] = True

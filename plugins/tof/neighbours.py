@@ -238,4 +238,3 @@ def concave_share(points: np.ndarray, normals: np.ndarray, link: float, concavit
     crease = np.zeros(len(points), bool)
     crease[i[concave_pairs(points, normals, i, j, concavity_deg)]] = True
     return float(crease.mean())
-

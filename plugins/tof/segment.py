@@ -163,11 +163,10 @@ def split_concave(pts: np.ndarray, nrm: np.ndarray, obj: np.ndarray, link: float
                   min_points: int, graph: sparse.csr_matrix | None = None, whole_share: float = 0.8) -> list[np.ndarray]:
     """Return ``obj`` cut at its concave creases, as pieces of at least ``min_points``.
 
-    Two neighbours (within ``link``) meet concavely when their normals converge along
-    the line joining them: (n_i - n_j) . (p_i - p_j) / |p_i - p_j| < -sin(concavity_deg)
-    (the local convexity criterion of Stein et al., CVPR 2014). Points on such an
-    edge are removed, the rest split into Euclidean components, and each removed
-    point within ``link`` of a piece rejoins the piece nearest to it. Components under
+    Points meeting a neighbour (within ``link``) concavely (``concave_pairs``: the local
+    convexity criterion of Stein et al., CVPR 2014, at ``concavity_deg``) are removed,
+    the rest split into Euclidean components, and each removed point within ``link``
+    of a piece rejoins the piece nearest to it. Components under
     ``min_points`` are dropped, also when only one piece is left (since 1.4): they are
     smaller fragments beyond a crease the candidate ran over. Largest piece first.
     When no component reaches ``min_points``: ``[obj]`` if the largest holds
