@@ -36,9 +36,16 @@ def test_the_cloud_opens_in_open3d_and_its_labels_are_the_boulders(tmp_path):
     assert len(cloud.points) == len(v) > 1000
     assert np.allclose(np.asarray(cloud.points), np.column_stack([v["x"], v["y"], v["z"]]))
     assert cloud.has_colors()
-    rocks = query(cat, "SELECT point_indices FROM rocks").to_pylist()
+    rocks = query(cat, "SELECT * FROM rocks").to_pylist()
     assert len(rocks) >= 3
     labelled = {int(k): set(v["raw_index"][v["label"] == k].tolist()) for k in np.unique(v["label"]) if k > 0}
     assert sorted(map(sorted, labelled.values())) == sorted(sorted(r["point_indices"]) for r in rocks)
+    for r in rocks:  # each row's measurements, from the same points
+        pts = v[np.isin(v["raw_index"], r["point_indices"])]
+        centroid = np.array([pts["x"].mean(), pts["y"].mean(), pts["z"].mean()])
+        assert r["source_kind"] == "tof" and r["area_px"] == len(r["point_indices"]) == len(pts)
+        assert abs(r["range_m"] - np.linalg.norm(centroid)) < 1e-3
+        assert r["feature_size_m"] in (0.5, 0.3, 0.2) and r["score"] > 0
+        assert r["length_m"] >= r["width_m"] >= r["height_m"] > 0 and r["volume_m3"] > 0
     pile = v[v["label"] == 0]
     assert (pile["red"] == 150).all() and (pile["green"] == 150).all() and (pile["blue"] == 150).all()
