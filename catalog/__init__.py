@@ -23,7 +23,8 @@ class CatalogReader:
     path: Path
 
     def connection(self):
-        """Return a sandboxed DuckDB connection with ``rocks`` and ``scenes`` views."""
+        """Return a DuckDB connection with ``rocks`` and ``scenes`` views that cannot open,
+        read or write any file (``rockcat.catalog.query``)."""
         from rockcat.catalog.query import connect
 
         return connect(self.path)
@@ -42,8 +43,18 @@ class CatalogReader:
         return query(self.path, sql).to_pandas()
 
     def rocks(self, where: str | None = None):
-        """Return the live rocks (pandas), optionally filtered by a SQL condition."""
-        return self.sql("SELECT * FROM rocks" + (f" WHERE {where}" if where else ""))
+        """Return the live rocks (pandas), optionally filtered by one SQL expression
+        (parsed as an expression, never spliced into SQL)."""
+        from rockcat.catalog.query import expression
+
+        if where is None:
+            return self.sql("SELECT * FROM rocks")
+        cond = expression(where)
+        con = self.connection()
+        try:
+            return con.table("rocks").filter(cond).to_arrow_table().to_pandas()
+        finally:
+            con.close()
 
     def scenes(self):
         """Return the newest record of every scene (pandas)."""

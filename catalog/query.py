@@ -2,10 +2,17 @@
 
 ``scenes`` holds the newest record per scene; ``rocks`` only the rows of each scene's
 live run (see ``rockcat.catalog.store``), so superseded or half-committed parts are
-never visible. Connections are sandboxed: DuckDB may read only the catalogue folder
-(``allowed_directories`` with external access disabled and the configuration
-locked), and only read statements (SELECT, WITH ..., EXPLAIN, DESCRIBE, SHOW,
-PRAGMA-free) are accepted.
+never visible.
+
+Every connection that runs user SQL (``rockcat query``, ``rockcat sfd --where``, the
+Python API) is one that cannot write anywhere, by DuckDB's own settings rather than by
+reading the SQL: the Parquet parts reach DuckDB as Arrow datasets (pyarrow reads the
+files), and DuckDB itself runs with ``enable_external_access = false`` and no allowed
+directories (no file it can open: no COPY, EXPORT, ATTACH, INSTALL, ``read_text`` or
+``read_parquet`` of anything) and ``lock_configuration = true`` (no SET). On top of
+that a call takes one statement, and only SELECT or EXPLAIN. Conditions (``--where``)
+are parsed as one SQL expression and applied through DuckDB's relation API, never
+spliced into SQL text.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from pathlib import Path
 import duckdb
 import pyarrow as pa
 
-from rockcat.catalog.schema import ROCKS_SCHEMA, SCENES_SCHEMA
+from rockcat.catalog.schema import PARTITION_COLUMNS, ROCKS_SCHEMA, SCENES_SCHEMA
 from rockcat.catalog.store import Catalog
 from rockcat.errors import RockcatError
 
@@ -24,21 +31,6 @@ READ_STATEMENTS = {duckdb.StatementType.SELECT, duckdb.StatementType.EXPLAIN}
 
 class QueryRefused(RockcatError):
     """A statement that would write or leave the catalogue."""
-
-
-def _sql_list(paths: list[Path]) -> str:
-    return "[" + ", ".join("'" + str(p).replace("'", "''") + "'" for p in paths) + "]"
-
-
-def _columns(con: duckdb.DuckDBPyConnection, src: str, empty: str, prefix: str) -> str:
-    """Return the select list of the current schema's columns over ``src``: a column the
-    files do not hold (written under an older schema version, before it was added) is
-    a typed NULL, so every catalogue reads with today's columns."""
-    present = {row[0] for row in con.execute(f"DESCRIBE SELECT * FROM {src}").fetchall()}
-    out = []
-    for name, typ in con.execute(f"SELECT column_name, column_type FROM (DESCRIBE {empty})").fetchall():
-        out.append(f'{prefix}"{name}"' if name in present else f'CAST(NULL AS {typ}) AS "{name}"')
-    return ", ".join(out)
 
 
 _DUCKDB_TYPES = {"bool": "BOOLEAN", "int8": "TINYINT", "int32": "INTEGER", "int64": "BIGINT", "float": "FLOAT",
@@ -64,65 +56,84 @@ def _empty_view(con: duckdb.DuckDBPyConnection, name: str, schema: pa.Schema) ->
     con.execute(f"CREATE VIEW {name} AS SELECT {cols} WHERE false")
 
 
+def _dataset(files: list[Path], schema: pa.Schema, base: Path, hive: bool):
+    """Return a pyarrow dataset over ``files`` read with ``schema`` (columns a file lacks,
+    from an older schema version, read as nulls; hive partition columns from the path)."""
+    import pyarrow.dataset as ds
+
+    part = ds.partitioning(pa.schema([schema.field(c) for c in PARTITION_COLUMNS]), flavor="hive") if hive else None
+    return ds.dataset([str(f) for f in files], schema=schema, format="parquet", partitioning=part,
+                      partition_base_dir=str(base) if hive else None)
+
+
 def connect(path: str | Path) -> duckdb.DuckDBPyConnection:
-    """Return an in-memory DuckDB connection with ``rocks`` and ``scenes`` views,
-    confined to reading the catalogue folder."""
+    """Return an in-memory DuckDB connection with ``rocks`` and ``scenes`` views that
+    cannot open any file (see the module docstring)."""
     cat = Catalog(Path(path))
     if not cat.path.is_dir():
         raise RockcatError(f"{cat.path}: no catalogue here (run `rockcat run ... --catalog {cat.path}` first)")
-    con = duckdb.connect(":memory:")
-    root = str(cat.path.resolve())
+    con = duckdb.connect(":memory:", config={"enable_external_access": False, "autoinstall_known_extensions": False,
+                                             "autoload_known_extensions": False})
     scene_files = cat.files("scenes")
     rock_files = cat.files("rocks")
-    _empty_view(con, "_scenes_empty", SCENES_SCHEMA)
-    _empty_view(con, "_rocks_empty", ROCKS_SCHEMA)
     if scene_files:
-        src = f"read_parquet({_sql_list(scene_files)}, union_by_name=true)"
-        cols = _columns(con, src, "_scenes_empty", "")
-        con.execute(
-            f"CREATE VIEW scenes AS SELECT {cols} FROM {src} "
-            "QUALIFY row_number() OVER (PARTITION BY scene_id ORDER BY processed_at DESC) = 1"
-        )
+        con.register("_scene_parts", _dataset(scene_files, SCENES_SCHEMA, cat.scenes_dir, hive=False))
+        con.execute("CREATE VIEW scenes AS SELECT * FROM _scene_parts "
+                    "QUALIFY row_number() OVER (PARTITION BY scene_id ORDER BY processed_at DESC) = 1")
     else:
-        con.execute("CREATE VIEW scenes AS SELECT * FROM _scenes_empty")
+        _empty_view(con, "scenes", SCENES_SCHEMA)
     if rock_files:
-        src = (f"read_parquet({_sql_list(rock_files)}, hive_partitioning=true, "
-               "hive_types={'source_kind': VARCHAR, 'mission': VARCHAR}, union_by_name=true)")
-        cols = _columns(con, src, "_rocks_empty", "r.")
-        con.execute(
-            f"CREATE VIEW rocks AS SELECT {cols} FROM {src} r "
-            "SEMI JOIN scenes s ON r.scene_id = s.scene_id AND r.run_id = s.run_id"
-        )
+        con.register("_rock_parts", _dataset(rock_files, ROCKS_SCHEMA, cat.rocks_dir, hive=True))
+        cols = ", ".join(f'r."{f.name}"' for f in ROCKS_SCHEMA)
+        con.execute(f"CREATE VIEW rocks AS SELECT {cols} FROM _rock_parts r "
+                    "SEMI JOIN scenes s ON r.scene_id = s.scene_id AND r.run_id = s.run_id")
     else:
-        con.execute("CREATE VIEW rocks AS SELECT * FROM _rocks_empty")
-    con.execute(f"SET allowed_directories = ['{root}']")
-    con.execute("SET enable_external_access = false")
+        _empty_view(con, "rocks", ROCKS_SCHEMA)
     con.execute("SET lock_configuration = true")
     return con
 
 
 def check_read_only(sql: str) -> None:
-    """Raise :class:`QueryRefused` unless every statement in ``sql`` only reads."""
+    """Raise :class:`QueryRefused` unless ``sql`` is one SELECT or EXPLAIN statement."""
     try:
         statements = duckdb.extract_statements(sql)
     except duckdb.Error as e:
-        raise QueryRefused(f"cannot parse query: {e}") from None
+        raise QueryRefused(f"cannot parse query: {' '.join(str(e).split())}") from None
     if not statements:
         raise QueryRefused("empty query")
-    for st in statements:
-        if st.type not in READ_STATEMENTS:
-            raise QueryRefused(f"refused: only read queries are allowed, got a {st.type.name} statement")
+    if len(statements) > 1:
+        raise QueryRefused(f"refused: one statement per query, got {len(statements)}")
+    if statements[0].type not in READ_STATEMENTS:
+        raise QueryRefused(f"refused: only read queries are allowed, got a {statements[0].type.name} statement")
+
+
+def expression(condition: str) -> "duckdb.Expression":
+    """Return ``condition`` parsed as one SQL expression; raise :class:`QueryRefused` when
+    it is not exactly one (``"x > 1); DROP ..."`` is not)."""
+    try:
+        return duckdb.SQLExpression(condition)
+    except duckdb.Error as e:
+        raise QueryRefused(f"refused: the condition {condition!r} is not one SQL expression "
+                           f"({' '.join(str(e).split())})") from None
+
+
+def _refusal(e: duckdb.Error) -> RockcatError:
+    """Return the one-line error for a DuckDB error raised by user SQL."""
+    msg = " ".join(str(e).split())
+    if isinstance(e, duckdb.PermissionException):
+        return QueryRefused(f"refused: the query reaches outside the catalogue ({msg})")
+    if isinstance(e, duckdb.InvalidInputException) and "configuration" in msg:
+        return QueryRefused(f"refused: settings are locked ({msg})")
+    return RockcatError(f"query failed: {msg}")
 
 
 def query(path: str | Path, sql: str) -> pa.Table:
-    """Run a read-only query on the catalogue; return an Arrow table."""
+    """Run one read-only statement on the catalogue; return an Arrow table."""
     check_read_only(sql)
     con = connect(path)
     try:
         return con.sql(sql).to_arrow_table()
-    except duckdb.PermissionException as e:
-        raise QueryRefused(f"refused: the query reaches outside the catalogue ({e})") from None
     except duckdb.Error as e:
-        raise RockcatError(f"query failed: {e}") from None
+        raise _refusal(e) from None
     finally:
         con.close()

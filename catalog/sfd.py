@@ -217,43 +217,48 @@ def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window)
     out for want of area by range."""
     import duckdb
 
-    from rockcat.catalog.query import check_read_only, connect
+    from rockcat.catalog.query import connect, expression
     from rockcat.errors import RockcatError
 
-    cover = ", coverage_cell_m, coverage_starts, coverage_lengths" if dedupe else ""
+    cover = ["coverage_cell_m", "coverage_starts", "coverage_lengths"] if dedupe else []
     if window.bands:
-        cover += ", area_by_range_m2" + (", coverage_bands" if dedupe else "")
-    ok_sql = "FROM scenes WHERE status = 'ok' AND imaged_area_m2 IS NOT NULL"
-    area_sql = f"SELECT scene_id, mission, site, site_frame, imaged_area_m2{cover} {ok_sql}"
-    if window.bands:
-        area_sql += " AND area_by_range_m2 IS NOT NULL"
+        cover += ["area_by_range_m2"] + (["coverage_bands"] if dedupe else [])
+    ok = "status = 'ok' AND imaged_area_m2 IS NOT NULL"
+    area_cols = ", ".join(["scene_id", "mission", "site", "site_frame", "imaged_area_m2"] + cover)
     cols = "diameter_m, scene_id, mission, site, site_frame, site_x_m, site_y_m, range_m" if dedupe else "diameter_m"
-    rock_cond = (f"diameter_m IS NOT NULL AND ({where})" if where else "diameter_m IS NOT NULL") + window.rock_condition()
+    rock_cond = "diameter_m IS NOT NULL" + window.rock_condition()
+    cond = expression(where) if where else None
     con = connect(catalog)
     try:
+        ok_scenes = con.table("scenes").filter(ok)
+        area = ok_scenes.filter("area_by_range_m2 IS NOT NULL") if window.bands else ok_scenes
         filtered = False
-        if where:
+        if cond is not None:
             try:
-                check_read_only(f"{area_sql} AND ({where})")
-                con.execute(f"CREATE TEMP TABLE area AS {area_sql} AND ({where})")
+                area = area.filter(cond)
+                area.limit(1).fetchall()
                 filtered = True
             except duckdb.BinderException:  # the condition names rock columns
-                pass
+                area = ok_scenes.filter("area_by_range_m2 IS NOT NULL") if window.bands else ok_scenes
             except duckdb.Error as e:
-                raise RockcatError(f"{catalog}: the condition {where!r} is not SQL DuckDB reads: {e}") from None
-        if not filtered:
-            con.execute(f"CREATE TEMP TABLE area AS {area_sql}")
-        sql = f"SELECT {cols} FROM rocks WHERE {rock_cond} AND scene_id IN (SELECT scene_id FROM area)"
-        check_read_only(sql)
+                raise RockcatError(f"{catalog}: the condition {where!r} is not SQL DuckDB reads: "
+                                   f"{' '.join(str(e).split())}") from None
+        scenes = area.project(area_cols).to_arrow_table()
+        con.register("_area", scenes)
+        rel = con.table("rocks").filter(rock_cond)
         try:
-            rocks = con.sql(sql).to_arrow_table()
+            if cond is not None:
+                rel = rel.filter(cond)
+            rocks = rel.filter("scene_id IN (SELECT scene_id FROM _area)").project(cols).to_arrow_table()
         except duckdb.Error as e:
-            raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: {e}") from None
-        scenes = con.sql("SELECT * FROM area").to_arrow_table()
+            raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: "
+                               f"{' '.join(str(e).split())}") from None
         unbanded = 0
         if window.bands:
-            cond = f" AND ({where})" if filtered else ""
-            unbanded = int(con.execute(f"SELECT count(*) {ok_sql} AND area_by_range_m2 IS NULL{cond}").fetchone()[0])
+            rest = ok_scenes.filter("area_by_range_m2 IS NULL")
+            if filtered:
+                rest = rest.filter(cond)
+            unbanded = int(rest.aggregate("count(*)").fetchall()[0][0])
     finally:
         con.close()
     return rocks, scenes, filtered, unbanded

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-REAL_MER = REPO.parent / "shared" / "data" / "mer"
+SHARED = REPO.parent / "shared" / "data"
+REAL_MER = SHARED / "mer"
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -38,6 +39,14 @@ def real_mer() -> Path:
     if not REAL_MER.is_dir() or not list(REAL_MER.glob("*.IMG")):
         pytest.skip(f"real MER data not found at {REAL_MER} (it ships beside the repository, not in it)")
     return REAL_MER
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """The shared real labelled pictures (skips when ../shared/data is absent)."""
+    if not (SHARED / "ai4mars" / "labels").is_dir() or not (SHARED / "marsscapes" / "labels").is_dir():
+        pytest.skip(f"real labelled pictures not found at {SHARED} (they ship beside the repository, not in it)")
+    return SHARED
 
 
 @pytest.fixture(scope="session")

@@ -84,6 +84,43 @@ def corpus(tmp_path_factory):
     write_pcd(weird / "frame_0000.pcd", f.xyz, f.intensity)
     # a symbolic-link loop in the tree
     os.symlink("..", root / "tof" / "loop")
+    # two bad frames of one name in two captures: two failure records (issue #30 item 5)
+    for stamp in ("20260106T000000Z", "20260107T000000Z"):
+        d = root / "tof" / "twin-site" / stamp
+        d.mkdir(parents=True)
+        (d / "frame_0001.pcd").write_bytes(b"VERSION 0.7\nFIELDS x y z\nBROKEN\n")
+        cases[f"twin_{stamp}"] = (d / "frame_0001.pcd", "PCD header")
+    # capture.json as other tools write it: units a mapping, an unknown key (item 6): ok, noted
+    mapped = root / "tof" / "mapped-site" / "20260108T000000Z"
+    f = render_frame(7)
+    write_pcd(mapped / "frame_0000.pcd", f.xyz, f.intensity)
+    (mapped / "capture.json").write_text('{"units": {"xyz": "m", "intensity": "DN"}, "vendor": "acme", '
+                                         '"world_from_sensor": "not a matrix"}')
+    # a capture.json that cannot be parsed: each frame fails under its own name
+    unparsable = root / "tof" / "unparsable-site" / "20260109T000000Z"
+    for i in range(2):
+        write_pcd(unparsable / f"frame_000{i}.pcd", f.xyz, f.intensity)
+        cases[f"unparsable_{i}"] = (unparsable / f"frame_000{i}.pcd", "capture.json is not valid JSON")
+    (unparsable / "capture.json").write_text('{"units": "m",')
+    # a detached label naming FOO.IMG beside a link foo.img -> a real image outside the root:
+    # the case-insensitive lookup re-checks the link's target (item 3)
+    raw = ffls[11].read_bytes()
+    text = raw[: raw.index(b"\r\nEND\r\n") + 7].decode()
+    rb = int(text.split("RECORD_BYTES")[1].split("=")[1].split()[0])
+    lr = int(text.split("LABEL_RECORDS")[1].split("=")[1].split()[0])
+    pointer = int(text.split("^IMAGE ")[1].split("=")[1].split()[0])
+    (out / "outside.dat").write_bytes(raw[(pointer - 1) * rb:])
+    linked = root / "linked"
+    linked.mkdir()
+    os.symlink(out / "outside.dat", linked / "foo.img")
+    label = text.replace(f"^IMAGE                          = {pointer}", '^IMAGE                          = ("FOO.IMG",1)')
+    label = label.replace(f"LABEL_RECORDS                   = {lr}", "LABEL_RECORDS                   = 1")
+    label = "\r\n".join(ln for ln in label.split("\r\n") if "IMAGE_HEADER" not in ln)
+    own = ffls[11].stem[:2] + "9" + ffls[11].stem[3:]  # a product of its own (another clock count)
+    label = label.replace(ffls[11].stem, own)
+    lbl = linked / (own + ".LBL")
+    lbl.write_text(label)
+    cases["case_insensitive_link"] = (lbl, "points outside the scanned root")
     good = [p for i, p in enumerate(ffls) if i >= 9]
     return root, cases, good
 
@@ -97,13 +134,19 @@ def test_each_bad_input_fails_alone_with_a_clear_message(corpus, tmp_path):
     failed = [r for r in rows if r["status"] == "failed"]
     assert s["failed"] == len(cases) == len(failed)
     for name, (path, cause) in cases.items():
-        hits = [r for r in failed if path.name in r["error"] and cause in r["error"]]
+        hits = [r for r in failed if f"{path.parent.name}/{path.name}" in r["error"] and cause in r["error"]]
         assert len(hits) == 1, (name, [r["error"] for r in failed])
         assert "\n" not in hits[0]["error"]
     ok = {r["scene_id"] for r in rows if r["status"] == "ok"}
     for p in good:
         assert f"MER2:{p.stem}" in ok
-    assert s["ok"] == len(good) + 5  # + 2 good TOF frames, the 8-bit, x y z only and non-UTF-8 ones
+    assert s["ok"] == len(good) + 6  # + 2 good TOF frames, the 8-bit, x y z only, non-UTF-8 and mapped ones
+    (mapped,) = query(tmp_path / "cat", "SELECT status, notes FROM scenes WHERE scene_id LIKE '%mapped-site%'").to_pylist()
+    assert mapped["status"] == "ok"
+    assert any("keys not read: vendor" in n for n in mapped["notes"])
+    assert any("world_from_sensor is not a finite 4 x 4" in n for n in mapped["notes"])
+    twins = [r["scene_id"] for r in failed if "twin-site" in r["scene_id"]]
+    assert len(twins) == 2 and len(set(twins)) == 2
     (dim,) = query(tmp_path / "cat", "SELECT status, notes FROM scenes WHERE scene_id LIKE '%dim8bit'").to_pylist()
     assert dim["status"] == "ok" and any("other units" in n for n in dim["notes"])
     (bare,) = query(tmp_path / "cat", "SELECT status, notes, n_rocks FROM scenes WHERE scene_id LIKE '%xyzonly'").to_pylist()

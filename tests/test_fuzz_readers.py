@@ -33,7 +33,10 @@ def seeds(tmp_path_factory):
     f = render_frame(1)
     write_pcd(out / "a.pcd", f.xyz[:20, :20].copy(), f.intensity[:20, :20].copy(), "ascii")
     write_pcd(out / "b.pcd", f.xyz[:20, :20].copy(), f.intensity[:20, :20].copy(), "binary")
-    return {"ffl": ffl.read_bytes(), "ffl_name": ffl.name, "xyl": ffl.with_name(ffl.name.replace("FFL", "XYL")).read_bytes(),
+    for name, ascii_ in (("a.ply", True), ("b.ply", False)):
+        write_ply(out / name, f.xyz[:20, :20].reshape(-1, 3), ascii_)
+    return {"ply": [(out / "a.ply").read_bytes(), (out / "b.ply").read_bytes()],
+            "ffl": ffl.read_bytes(), "ffl_name": ffl.name, "xyl": ffl.with_name(ffl.name.replace("FFL", "XYL")).read_bytes(),
             "pcd": [(out / "a.pcd").read_bytes(), (out / "b.pcd").read_bytes()]}
 
 
@@ -92,6 +95,27 @@ def test_pcd_reader(seeds, ops, bias, which):
         root = Path(d)
         (root / "site" / "20260101T000000Z").mkdir(parents=True)
         (root / "site" / "20260101T000000Z" / "frame_0000.pcd").write_bytes(_mutate(data, ops))
+        _check_scan_and_load(tof.SOURCE, root)
+
+
+def write_ply(path: Path, xyz: np.ndarray, ascii_: bool) -> None:
+    """Write points as a PLY frame with Open3D (the format users' tools write)."""
+    import open3d as o3d
+
+    pc = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.nan_to_num(xyz).astype(np.float32)))
+    assert o3d.t.io.write_point_cloud(str(path), pc, write_ascii=ascii_)
+
+
+@FUZZ
+@given(ops=OPS, bias=HEADER_BIAS, which=st.integers(0, 1))
+def test_ply_reader(seeds, ops, bias, which):
+    data = seeds["ply"][which]
+    head_len = data.index(b"end_header") + 11
+    ops = [(k, p % head_len if bias else p, v) for k, p, v in ops]
+    with tempfile.TemporaryDirectory() as d:
+        root = Path(d)
+        (root / "site" / "20260101T000000Z").mkdir(parents=True)
+        (root / "site" / "20260101T000000Z" / "frame_0000.ply").write_bytes(_mutate(data, ops))
         _check_scan_and_load(tof.SOURCE, root)
 
 

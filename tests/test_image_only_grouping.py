@@ -42,7 +42,7 @@ def _scene():
     state = xr.Dataset({"image_dn": (("y", "x"), np.clip(img, 0, 255).astype(np.float32))})
     state = segment.run(state, segment.SegmentParams())
     # no sky in this view (its smooth soil would pass the sky texture test)
-    return classify.run(state, classify.ClassifyParams(detect_sky=False)), rocks
+    return classify.run(state, classify.ClassifyParams(detect_sky=False, image_method="grouping")), rocks
 
 
 def _iou(a, b):

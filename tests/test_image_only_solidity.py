@@ -28,8 +28,8 @@ def test_a_concave_patch_is_not_a_rock_but_a_round_one_is():
         img[m] = 150 + rng.normal(0, 3.0, m.sum())
     state = segment.run(xr.Dataset({"image_dn": (("y", "x"), img.astype(np.float32))}), segment.SegmentParams())
 
-    lab = classify.run(state, classify.ClassifyParams(detect_sky=False))["small_cand"].values
+    lab = classify.run(state, classify.ClassifyParams(detect_sky=False, image_method="grouping"))["small_cand"].values
     assert _best_iou(lab, rock) > 0.9
     assert _best_iou(lab, patch) == 0.0
-    lab_08 = classify.run(state, classify.ClassifyParams(detect_sky=False, min_solidity=0.8))["small_cand"].values
+    lab_08 = classify.run(state, classify.ClassifyParams(detect_sky=False, min_solidity=0.8, image_method="grouping"))["small_cand"].values
     assert _best_iou(lab_08, patch) > 0.9

@@ -67,15 +67,22 @@ def new_run_id() -> str:
 
 
 def problem_scene(p: ScanProblem) -> Scene:
-    """Return a placeholder scene for a file a source refused at scan time."""
+    """Return a placeholder scene for a file a source refused at scan time, named by the
+    file's path relative to its scanned root (two bad ``frame_0001.pcd`` in two captures
+    are two records)."""
     path = Path(p.path)
     try:
         h = hash_files([path]) if path.is_file() else ""
     except OSError:
         h = ""
-    name = os.fsencode(path.name).decode("utf-8", "backslashreplace")
+    root = Path(p.root) if p.root else path.parent
+    try:
+        rel = path.relative_to(root).as_posix()
+    except ValueError:
+        root, rel = path.parent, path.name
+    name = os.fsencode(rel).decode("utf-8", "backslashreplace")
     return Scene(scene_id=f"{p.source or 'scan'}:bad:{name}", kind=p.kind, source=p.source or "scan",
-                 root=str(path.parent), paths=(name,), input_hash=h, meta={"product_id": Path(name).stem})
+                 root=str(root), paths=(name,), input_hash=h, meta={"product_id": Path(name).stem})
 
 
 def plan(scenes: list[Scene], problems: list[ScanProblem], catalog: Catalog, config: PipelineConfig,

@@ -20,7 +20,13 @@ Beyond the paper:
 * **Contrast test** (``contrast_ok``, used by merge for objects too small or too
   far for range to resolve): the segment's mean differs from a ``ring_px`` ring of
   background around it by more than ``min_contrast`` ring standard deviations.
-* **Image-only grouping** (scenes without XYZ, ``image_only_filter``): literal rules
+* **Image-only rocks** (scenes without XYZ, ``image_method``): by default a pixel
+  model trained on labelled real pictures gives P(rock) per pixel from multi-scale
+  contrast, edge, grain, blob and shadow features (``rock_pixels.py``), and rocks are
+  its thresholded, waist-split areas outside sky and black borders (``pixel_rocks.py``).
+  ``image_method = "paper"`` is the paper's literal rule, every small non-shadow
+  segment a rock (the documented baseline); ``"grouping"`` the boundary grouping
+  below, which with XYZ always supplies merge's far-field candidates. Literal rules
   call nearly every non-background segment a rock. Soil is found by its weak,
   ramp-like boundaries and rock pieces are joined across boundaries much weaker
   than their outlines, and only compact footprints are kept (``rover/grouping.py``:
@@ -36,6 +42,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import xarray as xr
@@ -45,6 +52,8 @@ from rockcat.camera import CAHV, elevation_map
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.grouping import find_soil, group_rocks
+from rockcat.plugins.rover.pixel_rocks import black_border, rocks_from_probability
+from rockcat.plugins.rover.rock_pixels import rock_probability
 from rockcat.plugins.rover.regions import (adjacency, image_gradient, local_std, region_stats, relabel_sequential,
                                           ring_contrast)
 
@@ -63,13 +72,18 @@ class ClassifyParams:
     sky_min_null_fraction: float = field(default=0.9, metadata={"help": "sky: XYZ null fraction above"})
     min_contrast: float = field(default=1.5, metadata={"help": "contrast test: |mean - ring mean| / ring std"})
     ring_px: int = field(default=6, metadata={"help": "contrast test: width of the surrounding ring (full-resolution px)", "pixel_power": 1})
-    image_only_filter: bool = field(default=True, metadata={"help": "no XYZ: group soil and rock pieces by boundaries"})
     soil_edge: float = field(default=3.0, metadata={"help": "image-only: soil boundary step (x the smoother side's texture) under this"})
     texture_ratio: float = field(default=3.0, metadata={"help": "image-only: soil regions' textures within this factor"})
     join_ratio: float = field(default=0.5, metadata={"help": "image-only: join pieces across an edge under this x their outline"})
     enclose_fraction: float = field(default=0.4, metadata={"help": "image-only: piece sharing this much outline with one rock joins it"})
     join_passes: int = field(default=3, metadata={"help": "image-only: joining passes"})
     min_solidity: float = field(default=0.85, metadata={"help": "image-only: rock footprint area / convex hull area at least"})
+    image_method: Literal["pixels", "grouping", "paper"] = field(
+        default="pixels",
+        metadata={"help": "no XYZ: rocks from the pixel model, from boundary grouping, or the paper's rules (every small segment)"})
+    pixel_short_side: int = field(default=512, metadata={"help": "pixel model: working resolution, shorter side (px)"})
+    pixel_threshold: float = field(default=0.4, metadata={"help": "pixel model: rock where P(rock) is above this"})
+    pixel_min_area: float = field(default=2e-4, metadata={"help": "pixel model: smallest rock (share of the picture's pixels)"})
     group_with_xyz: bool = field(default=True, metadata={"help": "group image rocks with XYZ too (far-field candidates for merge)"})
 
 
@@ -186,13 +200,18 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     keep = _contrast_keep(seg, cand, bg_mask, img8, p)
     grad = image_gradient(img8)
     grouped = None
-    if p.image_only_filter and (image_only or p.group_with_xyz):
+    extra = {}
+    if image_only and p.image_method == "pixels":
+        prob = rock_probability(state["image_dn"].values, valid, p.pixel_short_side)
+        never = sky_r[seg] | black_border(state["image_dn"].values, valid)
+        grouped = rocks_from_probability(prob, never, p.pixel_threshold, int(round(p.pixel_min_area * seg.size)))
+        extra["rock_probability"] = (("y", "x"), prob, {"description": "P(rock) of the pixel model"})
+    elif (image_only and p.image_method == "grouping") or (not image_only and p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
         split = find_soil(grad, seg, background, excluded, dark, p.soil_edge, p.texture_ratio)
         grouped = _not_in_sky(group_rocks(split, dark, p.join_ratio, p.enclose_fraction, p.join_passes,
                                           p.min_solidity), sky_r[seg])
     small_lab = grouped if image_only and grouped is not None else np.where(cand[seg], seg + 1, 0)
-    extra = {}
     if grouped is not None and not image_only:
         extra["image_rocks"] = (("y", "x"), grouped, {"description": "rocks grouped from the image alone"})
     pf = (large | shadow)[seg]
@@ -211,7 +230,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.6",
+    version="1.7",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",

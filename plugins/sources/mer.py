@@ -120,17 +120,26 @@ def _data_file(label_path: Path, meta, root: Path) -> tuple[Path, int]:
         raise InputError(label_path, "^IMAGE file name holds a NUL byte")
     resolved = target.resolve()
     if resolved != label_path.resolve():
-        try:
-            resolved.relative_to(root.resolve())
-        except ValueError:
-            raise InputError(label_path, f"^IMAGE points outside the scanned root: {ptr!r}") from None
+        _inside(root, resolved, label_path, ptr)
         if not resolved.is_file():
-            # PDS volumes may change the case of file names
+            # PDS volumes may change the case of file names: the match is resolved (a link
+            # followed) and checked against the root again
             match = [p for p in resolved.parent.glob("*") if p.name.lower() == resolved.name.lower()] if resolved.parent.is_dir() else []
             if not match:
                 raise InputError(label_path, f"^IMAGE file not found: {target.name}")
-            resolved = match[0]
+            resolved = match[0].resolve()
+            _inside(root, resolved, label_path, ptr)
+            if not resolved.is_file():
+                raise InputError(label_path, f"^IMAGE file not found: {target.name}")
     return resolved, off_bytes
+
+
+def _inside(root: Path, resolved: Path, label_path: Path, ptr) -> None:
+    """Raise :class:`InputError` unless the resolved path lies under the scanned root."""
+    try:
+        resolved.relative_to(root.resolve())
+    except ValueError:
+        raise InputError(label_path, f"^IMAGE points outside the scanned root: {ptr!r}"[:300]) from None
 
 
 def _image_layout(path: Path, meta, data_file: Path, offset: int) -> tuple[str, tuple[int, ...]]:
@@ -337,5 +346,5 @@ def load(scene: Scene) -> xr.Dataset:
     return ds
 
 
-SOURCE = Source(name="mer", version="1.1", scan=scan, load=load,
+SOURCE = Source(name="mer", version="1.2", scan=scan, load=load,
                 doc="MER FFL images (PDS3, attached or detached labels) paired with XYL products")

@@ -5,8 +5,8 @@ or binary_compressed — or ``*.ply``) with ``x y z`` and ``intensity``, organiz
 (WIDTH x HEIGHT, NaN — or (0, 0, 0), the invalid-pixel marker of many TOF drivers,
 dropped with a note — for pixels without a return) or not, and optionally a
 ``capture.json`` with the sensor ``model``, ``units`` (``m`` or ``mm``), ``site``,
-``captured_at``, ``sensor_to_world`` (4 x 4), ``world_up`` and ``intensity_field``. Each
-frame is a scene;
+``captured_at``, ``sensor_to_world`` (4 x 4), ``world_up`` and ``intensity_field`` (the
+shapes other tools write are read too: ``capture_json.py``). Each frame is a scene;
 the ``tof-capture`` source (``plugins/sources/tof_capture.py``) makes a capture
 directory one scene instead.
 
@@ -41,6 +41,8 @@ import xarray as xr
 
 from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
+from rockcat.plugins.sources.capture_json import read_capture_json
+from rockcat.plugins.sources.ply_header import read_ply_header
 from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.plugins.tof.axes import CONVENTIONS, forward_axis
 from rockcat.scene import Scene, hash_files
@@ -156,7 +158,8 @@ def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.nd
         hdr = read_pcd_header(path, wanted_intensity)
         width, height, n = hdr["width"], hdr["height"], hdr["points"]
     else:
-        width = height = n = None
+        n = read_ply_header(path, MAX_POINTS)["vertices"]
+        width = height = None
     try:
         pc = o3d.t.io.read_point_cloud(str(path), remove_nan_points=False, remove_infinite_points=False)
     except Exception as e:  # Open3D raises RuntimeError for unreadable files
@@ -166,8 +169,8 @@ def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.nd
     name = intensity_field(path, [k for k in pc.point if k != "positions"], wanted_intensity)
     xyz = pc.point.positions.numpy().astype(np.float32).reshape(-1, 3)
     inten = pc.point[name].numpy().astype(np.float32).reshape(-1) if name else None
-    if n is not None and xyz.shape[0] != n:
-        raise InputError(path, f"PCD data holds {xyz.shape[0]} points, header says {n}")
+    if xyz.shape[0] != n:
+        raise InputError(path, f"{path.suffix[1:].upper()} data holds {xyz.shape[0]} points, header says {n}")
     if width is None:
         width, height = xyz.shape[0], 1
     else:
@@ -194,23 +197,6 @@ def _into_sensor_frame(path: Path, xyz: np.ndarray, viewpoint: list[str] | None)
     return ((xyz.astype(np.float64) - v[:3]) @ r).astype(np.float32)
 
 
-def _capture_info(folder: Path) -> dict:
-    f = folder / "capture.json"
-    if not f.is_file():
-        return {}
-    try:
-        info = json.loads(f.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f, f"capture.json is not valid JSON ({e})") from None
-    if not isinstance(info, dict):
-        raise InputError(f, "capture.json is not a JSON object")
-    if info.get("units") not in (None, "m", "mm"):
-        raise InputError(f, f"capture.json units {info['units']!r}: rockcat reads \"m\" or \"mm\"")
-    if not isinstance(info.get("intensity_field", ""), str):
-        raise InputError(f, f"capture.json intensity_field {info['intensity_field']!r} is not a field name")
-    return info
-
-
 def _when(info: dict, folder: Path) -> str | None:
     if info.get("captured_at"):
         return str(info["captured_at"])
@@ -231,7 +217,10 @@ def _scene(root: Path, f: Path, frames: list[Path] | None = None, source: str = 
     """Build the scene of one frame (or, with ``frames``, of a whole capture directory:
     scene id and product id are then the directory's) from the headers and
     ``capture.json``; ``source`` names the plugin that loads it."""
-    info = _capture_info(f.parent)
+    try:
+        info = read_capture_json(f.parent)
+    except InputError as e:  # every frame fails under its own name
+        raise InputError(f, f"{Path(e.path).name}: {e.problem}") from None
     for g in frames or [f]:
         if g.suffix.lower() == ".pcd":
             read_pcd_header(g, info.get("intensity_field"))
@@ -247,7 +236,8 @@ def _scene(root: Path, f: Path, frames: list[Path] | None = None, source: str = 
         meta={"product_id": pid, "mission": site, "instrument": str(info.get("model", "TOF")),
               "acquired_at": _when(info, f.parent), "units": info.get("units"),
               "sensor_to_world": info.get("sensor_to_world"), "world_up": info.get("world_up"),
-              "intensity_field": info.get("intensity_field"), "frames": len(frames) if frames else 1},
+              "intensity_field": info.get("intensity_field"), "frames": len(frames) if frames else 1,
+              "capture_notes": info["notes"]},
     )
 
 
@@ -309,7 +299,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     """The scene state of a frame's points (``xyz`` in the file's units; ``inten`` None
     for a frame without intensity: NaN in the state, attribute ``intensity_missing``)."""
     units = scene.meta.get("units")
-    notes = []
+    notes = list(scene.meta.get("capture_notes") or [])
     missing = inten is None
     if missing:
         inten = np.full(len(xyz), np.nan, np.float32)
@@ -359,5 +349,5 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
     )
 
 
-SOURCE = Source(name="tof", version="1.5", scan=scan, load=load,
+SOURCE = Source(name="tof", version="1.6", scan=scan, load=load,
                 doc="TOF capture directories: PCD (ascii/binary/compressed) or PLY frames with intensity")

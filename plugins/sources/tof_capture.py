@@ -83,5 +83,5 @@ def load(scene: Scene) -> xr.Dataset:
     return state.assign_attrs(frames_merged=n)
 
 
-SOURCE = Source(name="tof-capture", version="1.5", scan=scan, load=load, enabled_by_default=False,
+SOURCE = Source(name="tof-capture", version="1.6", scan=scan, load=load, enabled_by_default=False,
                 doc="TOF capture directories, all frames of a capture merged into one scene (per-pixel median)")

@@ -186,6 +186,8 @@ def cmd_demo(args) -> int:
 def cmd_query(args) -> int:
     from rockcat.catalog.query import query
 
+    if args.parquet and Path(args.parquet).resolve().is_relative_to(Path(args.catalog).resolve()):
+        raise RockcatError(f"{args.parquet}: refused: query never writes inside the catalogue {args.catalog}")
     t = query(args.catalog, args.sql)
     if args.parquet:
         import pyarrow.parquet as pq
@@ -211,9 +213,16 @@ def cmd_show(args) -> int:
 
 
 def cmd_eval(args) -> int:
+    truth = Path(args.truth)
+    if not ((truth / "rover").is_dir() or (truth / "tof").is_dir()):
+        from rockcat.evaluate_labels import evaluate_labels, format_labels_report
+
+        rep = evaluate_labels(args.catalog, truth, args.labels_format, args.near_px)
+        print(json.dumps(rep, indent=2) if args.json else format_labels_report(rep))
+        return 0
     from rockcat.evaluate import evaluate, format_report
 
-    rep = evaluate(args.catalog, args.truth, args.min_width, args.max_range)
+    rep = evaluate(args.catalog, truth, args.min_width, args.max_range)
     print(json.dumps(rep, indent=2) if args.json else format_report(rep))
     return 0
 
@@ -301,9 +310,17 @@ def build_parser() -> argparse.ArgumentParser:
                         "muck pile deposited fragment by fragment (0.08-1.2 m), z-buffered: a second renderer")
     s.set_defaults(func=cmd_synth)
 
-    s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth")
+    s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth or human labels",
+                       description="TRUTH is a synthetic archive's truth folder (rover/, tof/) or a folder of label "
+                                   "PNGs of real pictures: binary masks (mask_NAME.png, NAME_mask.png; rock > 127), "
+                                   "AI4Mars class IDs (NAME.png; 3 big rock, 255 unlabelled), MarsScapes colours "
+                                   "(NAME_color.png; rock (255, 255, 0), (0, 0, 0) unknown).")
     s.add_argument("catalog")
     s.add_argument("truth")
+    s.add_argument("--labels-format", choices=("binary", "ai4mars", "marsscapes"), default=None,
+                   help="label PNGs: their format (default: guessed from the name and values)")
+    s.add_argument("--near-px", type=int, default=16,
+                   help="label PNGs: terrain farther than this from any rock label is 'far terrain' (px)")
     s.add_argument("--min-width", type=float, default=0.10, help="evaluated rocks: width at least (m)")
     s.add_argument("--max-range", type=float, default=20.0, help="evaluated rocks: range at most (m)")
     s.add_argument("--json", action="store_true")

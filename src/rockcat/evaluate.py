@@ -98,7 +98,7 @@ def match(truth_ids: np.ndarray, det_ids: np.ndarray, n_truth: int, n_det: int, 
     return out
 
 
-def _rasterise(rocks, shape) -> np.ndarray:
+def rasterise(rocks, shape) -> np.ndarray:
     lab = np.zeros(shape, np.int32)
     for k, r in enumerate(rocks.itertuples(), start=1):
         if r.boundary_rows is None or len(r.boundary_rows) < 3:
@@ -139,7 +139,7 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
         n_t = int(inst.max())
         dets = by_scene.get(sid)
         dets = dets.reset_index(drop=True) if dets is not None else cat.iloc[:0]
-        det_lab = _rasterise(dets, inst.shape)
+        det_lab = rasterise(dets, inst.shape)
         pairs = match(inst, det_lab, n_t, len(dets))
         matched_t = {p[0]: p[1] for p in pairs}
         matched_d = {p[1]: p[0] for p in pairs}

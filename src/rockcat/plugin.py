@@ -88,14 +88,16 @@ class Source:
 class ScanProblem:
     """A file a source recognised but cannot turn into a scene (bad label, ...).
 
-    The workflow records it as a failed scene (``scene_id`` defaults to the file's
-    stem under the source's name), so a bad file is visible in the ``scenes`` table.
+    The workflow records it as a failed scene, ``<source>:bad:<path relative to the
+    scanned root>`` (``root``, filled in by the scan), so every bad file is visible in the
+    ``scenes`` table under an id of its own.
     """
 
     path: str
     problem: str
     source: str = ""
     kind: str = "rover"
+    root: str = ""
 
 
 def scan_guarded(path: Path, source: str, kind: str, what: str,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +46,7 @@ def scan_roots(roots: list[str | Path], sources: dict[str, Source]) -> ScanResul
         for src in sources.values():
             for item in src.scan(r, files):
                 if isinstance(item, ScanProblem):
-                    result.problems.append(item)
+                    result.problems.append(item if item.root else dataclasses.replace(item, root=str(r)))
                 elif item.scene_id not in seen:
                     seen.add(item.scene_id)
                     result.scenes.append(item)

@@ -1,0 +1,201 @@
+"""Per-pixel rock probability of a picture: multi-scale appearance features and a small
+multilayer perceptron shipped with the package.
+
+What a rock looks like in a picture, at any camera and site, is a local body that
+differs from the ground around it: a lit face brighter and a shaded face or cast
+shadow darker than the soil next to it, sharper edges and coarser grain than soil,
+a blob-like extent. The features measure exactly that, at five scales (Gaussian
+sigma 1, 2, 4, 8 and 16 working pixels), on the picture's grey values stretched
+between their 1st and 99th percentiles and divided by their robust spread, so that
+they do not depend on the camera's gain, bit depth or exposure:
+
+* local contrast: the smoothed value minus its surroundings (difference of Gaussians,
+  sigma s against 4 s);
+* edge strength: gradient magnitude (scale-normalised, x s);
+* grain: local standard deviation at s;
+* blob shape: the two Hessian eigenvalues (x s^2): a rock is a bright or dark blob,
+  a ripple or track a ridge;
+* shadow nearby: the darkest local contrast within 2 s (a rock's cast shadow or shaded
+  side lies next to its lit face);
+* plus the large-scale brightness (sigma 32 against the picture's median).
+
+The model (``rock_pixels.npz``) is trained by ``training/train_rock_pixels.py`` on the
+data that script names; inference is numpy only, deterministic, and runs in tiles so
+that memory stays bounded on panoramas (``TILE`` working pixels a side plus a
+``HALO`` of context, about 50 MB of features a tile).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage as ndi
+
+SIGMAS = (1.0, 2.0, 4.0, 8.0, 16.0)
+TILE = 512
+HALO = 96  # 6 x the largest feature sigma, 3 x the large-scale brightness's
+MODEL_PATH = Path(__file__).with_name("rock_pixels.npz")
+
+
+def normalise(grey: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Return ``grey`` stretched to unit robust spread: (value - median) / (p99 - p1) over
+    the valid pixels; invalid pixels take the median (0). Dimensionless float32."""
+    vals = grey[valid]
+    if vals.size == 0:
+        return np.zeros(grey.shape, np.float32)
+    lo, med, hi = np.percentile(vals, [1.0, 50.0, 99.0])
+    out = (grey.astype(np.float32) - np.float32(med)) / np.float32(max(hi - lo, 1e-6))
+    out[~valid] = 0.0
+    return out
+
+
+def n_features() -> int:
+    """Return the number of features per pixel."""
+    return 6 * len(SIGMAS) + 2
+
+
+def _scale_features(g: np.ndarray, s: float) -> list[np.ndarray]:
+    """Return the six features of one scale ``s`` (px of ``g``) as arrays of ``g``'s shape."""
+    kw = {"truncate": 3.0}
+    gs = ndi.gaussian_filter(g, s, **kw)
+    dog = gs - ndi.gaussian_filter(g, 4.0 * s, **kw)
+    grad = ndi.gaussian_gradient_magnitude(g, s, **kw) * s
+    grain = np.sqrt(np.maximum(ndi.gaussian_filter(g * g, s, **kw) - gs * gs, 0.0))
+    hrr = ndi.gaussian_filter(g, s, order=(2, 0), **kw) * s * s
+    hcc = ndi.gaussian_filter(g, s, order=(0, 2), **kw) * s * s
+    hrc = ndi.gaussian_filter(g, s, order=(1, 1), **kw) * s * s
+    half = 0.5 * (hrr + hcc)
+    disc = np.sqrt(0.25 * (hrr - hcc) ** 2 + hrc * hrc)
+    shadow = ndi.minimum_filter(dog, size=int(4 * s) + 1)
+    return [dog, grad, grain, half + disc, half - disc, shadow]
+
+
+def _halve(a: np.ndarray) -> np.ndarray:
+    """Return ``a`` blurred (sigma 0.7 px) and averaged over 2 x 2 blocks (an odd last row
+    or column repeated): one octave down, pixel centres where :func:`_double` puts them."""
+    b = ndi.gaussian_filter(a, 0.7, truncate=3.0)
+    b = np.pad(b, ((0, b.shape[0] % 2), (0, b.shape[1] % 2)), mode="edge")
+    return 0.25 * (b[0::2, 0::2] + b[1::2, 0::2] + b[0::2, 1::2] + b[1::2, 1::2])
+
+
+def _double(a: np.ndarray) -> np.ndarray:
+    """Return ``a`` (rows, cols, k) upsampled 2x by linear interpolation (pixel centres)."""
+    p = np.concatenate([a[:1], a, a[-1:]], axis=0)
+    rows = np.empty((2 * a.shape[0],) + a.shape[1:], a.dtype)
+    rows[0::2] = 0.25 * p[:-2] + 0.75 * p[1:-1]
+    rows[1::2] = 0.75 * p[1:-1] + 0.25 * p[2:]
+    p = np.concatenate([rows[:, :1], rows, rows[:, -1:]], axis=1)
+    out = np.empty((rows.shape[0], 2 * a.shape[1]) + a.shape[2:], a.dtype)
+    out[:, 0::2] = 0.25 * p[:, :-2] + 0.75 * p[:, 1:-1]
+    out[:, 1::2] = 0.75 * p[:, 1:-1] + 0.25 * p[:, 2:]
+    return out
+
+
+def features(g: np.ndarray) -> np.ndarray:
+    """Return the features of a normalised picture ``g`` (see :func:`normalise`), shape
+    (rows, cols, :func:`n_features`), float32, all dimensionless.
+
+    Scales above 2 px are computed on a pyramid (the picture halved per octave after a
+    Gaussian blur, at sigma 2 there) and interpolated back: the same quantities at a
+    fraction of the cost of wide kernels."""
+    g = g.astype(np.float32, copy=False)
+    out = np.empty(g.shape + (n_features(),), np.float32)
+    levels = [g]
+    while len(levels) < 5 and min(levels[-1].shape) >= 8:
+        levels.append(_halve(levels[-1]))
+    shapes = [lv.shape for lv in levels]
+    col = 0
+    for s in SIGMAS:
+        k = 0
+        while s / 2 ** k > 2.0 and k + 1 < len(levels):
+            k += 1
+        fs = np.stack(_scale_features(levels[k], s / 2 ** k), axis=-1)
+        if s == SIGMAS[-1]:
+            fs = np.concatenate([fs, ndi.gaussian_filter(levels[k], 32.0 / 2 ** k, truncate=3.0)[..., None]], axis=-1)
+        for j in range(k - 1, -1, -1):
+            fs = _double(fs)[: shapes[j][0], : shapes[j][1]]
+        out[..., col:col + fs.shape[-1]] = fs
+        col += fs.shape[-1]
+    out[..., col] = g
+    return out
+
+
+class PixelModel:
+    """A trained perceptron: feature standardisation and dense ReLU layers ending in one
+    logit (arrays as stored in the model file)."""
+
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self.mean = arrays["mean"].astype(np.float32)
+        self.scale = arrays["scale"].astype(np.float32)
+        n = int(arrays["n_layers"])
+        self.layers = [(arrays[f"w{i}"].astype(np.float32), arrays[f"b{i}"].astype(np.float32)) for i in range(n)]
+        if self.mean.size != n_features():
+            raise ValueError(f"model has {self.mean.size} features, the code computes {n_features()}")
+
+    def logit(self, x: np.ndarray) -> np.ndarray:
+        """Return the rock logit of each row of ``x`` (n, features): float32 (n,)."""
+        h = (x - self.mean) / self.scale
+        for i, (w, b) in enumerate(self.layers):
+            h = h @ w + b
+            if i < len(self.layers) - 1:
+                np.maximum(h, 0.0, out=h)
+        return h[:, 0]
+
+
+@lru_cache(maxsize=4)
+def load_model(path: str = str(MODEL_PATH)) -> PixelModel:
+    """Return the pixel model stored at ``path`` (the package's by default)."""
+    with np.load(path) as z:
+        return PixelModel({k: z[k] for k in z.files})
+
+
+def probability(g: np.ndarray, model: PixelModel) -> np.ndarray:
+    """Return P(rock) per pixel of the normalised picture ``g`` (float32, same shape),
+    computed tile by tile (``TILE`` + ``HALO``) so that memory does not grow with the
+    picture."""
+    rows, cols = g.shape
+    out = np.empty((rows, cols), np.float32)
+    for r0 in range(0, rows, TILE):
+        for c0 in range(0, cols, TILE):
+            r1, c1 = min(r0 + TILE, rows), min(c0 + TILE, cols)
+            R0, C0 = max(r0 - HALO, 0), max(c0 - HALO, 0)
+            R1, C1 = min(r1 + HALO, rows), min(c1 + HALO, cols)
+            f = features(g[R0:R1, C0:C1])
+            core = f[r0 - R0:r1 - R0, c0 - C0:c1 - C0]
+            z = model.logit(core.reshape(-1, core.shape[-1]))
+            out[r0:r1, c0:c1] = (1.0 / (1.0 + np.exp(-z))).reshape(r1 - r0, c1 - c0)
+    return out
+
+
+def working_scale(shape: tuple[int, int], short_side: int) -> float:
+    """Return the factor (<= 1) that brings the picture's shorter side to at most
+    ``short_side`` pixels: the resolution the model works at."""
+    return min(1.0, short_side / max(min(shape), 1))
+
+
+def working_image(grey: np.ndarray, valid: np.ndarray, short_side: int) -> np.ndarray:
+    """Return the normalised picture (:func:`normalise`) at the working scale
+    (:func:`working_scale`; anti-aliased before it is shrunk): what the features see."""
+    s = working_scale(grey.shape, short_side)
+    g = normalise(grey, valid)
+    if s < 1.0:
+        g = ndi.zoom(ndi.gaussian_filter(g, 0.5 / s), s, order=1, grid_mode=True, mode="nearest")
+    return g
+
+
+def rock_probability(grey: np.ndarray, valid: np.ndarray, short_side: int,
+                     model: PixelModel | None = None) -> np.ndarray:
+    """Return P(rock) per pixel of a grey picture (any units; invalid pixels 0), computed at
+    the working scale (:func:`working_scale`) and resampled to the picture's pixels
+    (float32, same shape as ``grey``)."""
+    model = model or load_model()
+    g = working_image(grey, valid, short_side)
+    p = probability(g, model)
+    s = g.shape[0] / grey.shape[0]
+    if s < 1.0:
+        p = ndi.zoom(p, (grey.shape[0] / p.shape[0], grey.shape[1] / p.shape[1]), order=1, grid_mode=True,
+                     mode="nearest")
+    p[~valid] = 0.0
+    return p

@@ -1,0 +1,104 @@
+"""The pixel model of the image path: features, tiles, the shipped model, rocks from P(rock)."""
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy import ndimage as ndi
+
+from rockcat.plugins.rover import classify, rock_pixels
+from rockcat.plugins.rover.pixel_rocks import black_border, rocks_from_probability
+
+
+def _picture(shape=(300, 400), seed=0):
+    """Textured soil with lit rocks that cast shadows (sun from the left), the truth mask."""
+    rng = np.random.default_rng(seed)
+    img = 110 + ndi.gaussian_filter(rng.normal(0, 6, shape), 1.0) + rng.normal(0, 2, shape)
+    truth = np.zeros(shape, bool)
+    yy, xx = np.mgrid[: shape[0], : shape[1]]
+    for r, c, rad in ((80, 90, 22), (200, 150, 30), (120, 300, 18), (230, 320, 25)):
+        d = np.hypot(yy - r, xx - c)
+        rock = d < rad
+        shade = np.clip((xx - c) / rad, -1, 1)  # lit on the sun's side, shaded away from it
+        img = np.where(rock, 170 - 70 * shade + rng.normal(0, 6, shape), img)
+        shadow = (np.hypot(yy - r, xx - c - 0.9 * rad) < rad) & ~rock
+        img = np.where(shadow & ~truth, img - 55, img)
+        truth |= rock
+    return np.clip(img, 0, 255).astype(np.float32), truth
+
+
+def test_features_are_finite_and_of_the_declared_count():
+    g = rock_pixels.normalise(_picture()[0], np.ones((300, 400), bool))
+    f = rock_pixels.features(g)
+    assert f.shape == (300, 400, rock_pixels.n_features()) and np.isfinite(f).all()
+
+
+def test_tiles_agree_with_one_pass(monkeypatch):
+    img, _ = _picture((700, 900))
+    valid = np.ones(img.shape, bool)
+    model = rock_pixels.load_model()
+    tiled = rock_pixels.rock_probability(img, valid, 2000, model)
+    monkeypatch.setattr(rock_pixels, "TILE", 4096)
+    whole = rock_pixels.rock_probability(img, valid, 2000, model)
+    assert np.abs(tiled - whole).max() < 0.02  # the halo covers every feature's support
+
+
+def test_probability_is_deterministic_and_bounded():
+    img, _ = _picture()
+    valid = np.ones(img.shape, bool)
+    a = rock_pixels.rock_probability(img, valid, 512)
+    b = rock_pixels.rock_probability(img, valid, 512)
+    assert np.array_equal(a, b) and a.min() >= 0 and a.max() <= 1
+
+
+def test_the_shipped_model_finds_lit_and_shaded_rocks_on_soil():
+    img, truth = _picture()
+    p = rock_pixels.rock_probability(img, np.ones(img.shape, bool), 512)
+    assert p[truth].mean() > p[~ndi.binary_dilation(truth, iterations=25)].mean() + 0.2
+
+
+def test_working_scale_bounds_the_shorter_side():
+    assert rock_pixels.working_scale((256, 256), 512) == 1.0
+    assert rock_pixels.working_scale((1024, 1024), 512) == 0.5
+    assert rock_pixels.working_scale((600, 12000), 512) == pytest.approx(512 / 600)
+
+
+def test_black_borders_are_found_and_dark_rocks_inside_are_not():
+    img, _ = _picture()
+    img[:30] = 0.0
+    img[:, -40:] = 1.0
+    img[150:170, 200:220] = 2.0  # a dark spot inside the picture
+    b = black_border(img, np.ones(img.shape, bool))
+    assert b[:30].all() and b[:, -40:].all()
+    assert not b[150:170, 200:220].any()
+
+
+def test_touching_rocks_are_split_small_ones_dropped_excluded_respected():
+    yy, xx = np.mgrid[:200, :300]
+    prob = np.zeros((200, 300), np.float32)
+    prob[np.hypot(yy - 100, xx - 100) < 40] = 0.9
+    prob[np.hypot(yy - 100, xx - 170) < 40] = 0.9  # touching the first: a waist between them
+    prob[np.hypot(yy - 30, xx - 260) < 3] = 0.9  # too small
+    prob[150:190, 230:290] = 0.9  # in the excluded area
+    excluded = np.zeros(prob.shape, bool)
+    excluded[140:, 220:] = True
+    lab = rocks_from_probability(prob, excluded, 0.5, 60)
+    assert lab.max() == 2
+    assert lab[100, 100] != lab[100, 170] and lab[100, 100] > 0 and lab[100, 170] > 0
+    assert not lab[excluded].any() and lab[30, 260] == 0
+
+
+def _state(img):
+    return xr.Dataset({"image_dn": (("y", "x"), img), "image8": (("y", "x"), np.clip(img, 0, 255).astype(np.uint8)),
+                       "segments": (("y", "x"), np.zeros(img.shape, np.int32))})
+
+
+def test_image_only_classify_uses_the_pixel_model_and_the_paper_is_one_setting_away():
+    img, truth = _picture()
+    st = classify.run(_state(img), classify.ClassifyParams(detect_sky=False))  # one segment: no sky test
+    lab = st["small_cand"].values
+    assert "rock_probability" in st
+    regions, n = ndi.label(truth)
+    found = sum((lab[regions == k] > 0).mean() >= 0.5 for k in range(1, n + 1))
+    assert found >= 3
+    paper = classify.run(_state(img), classify.ClassifyParams(detect_sky=False, image_method="paper"))
+    assert "rock_probability" not in paper
