@@ -122,3 +122,20 @@ def test_python_api_connection_cannot_write(cat, tmp_path):
         reader.rocks("true); DROP VIEW rocks; SELECT (1")
     assert len(reader.rocks("diameter_m > 0.1")) == 6
     assert snapshot(cat) == before
+
+
+def test_declared_duckdb_floor_has_what_the_read_only_path_uses():
+    """``duckdb.SQLExpression`` (bound ``--where`` conditions) arrived in DuckDB 1.3: the
+    declared floor must be at least that (checked by hand on 1.1.3, 1.2.2 and 1.3.2), and
+    the installed DuckDB must meet it."""
+    import re
+    import tomllib
+
+    import duckdb
+
+    deps = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())["project"]["dependencies"]
+    (spec,) = [d for d in deps if d.split(">")[0].strip() == "duckdb"]
+    floor = tuple(int(x) for x in re.search(r">=\s*([\d.]+)", spec).group(1).split("."))
+    assert floor >= (1, 3)
+    assert tuple(int(x) for x in duckdb.__version__.split(".")[:2]) >= floor[:2]
+    assert hasattr(duckdb, "SQLExpression")

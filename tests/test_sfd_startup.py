@@ -1,7 +1,9 @@
 """A plain `rockcat sfd` (no overlap counting) reads, fits, writes its CSV and plot
-without importing pandas, numba or xarray — each half a second or more of start-up,
-most of the command's time on a compacted catalogue — and its CSV holds the values of
-`SFD.table()`."""
+without importing numba or xarray — each half a second or more of start-up, most of the
+command's time on a compacted catalogue — and its CSV holds the values of
+`SFD.table()`. (pandas is imported: the read-only query path hands DuckDB the Parquet
+parts as pyarrow datasets, and ``pyarrow._dataset`` imports pandas, about 0.4 s; issue
+#30 put a connection that cannot write before that start-up cost.)"""
 
 import subprocess
 import sys
@@ -27,7 +29,7 @@ def _catalog(tmp_path):
     return cat.path
 
 
-def test_a_plain_sfd_imports_neither_pandas_numba_nor_xarray(tmp_path):
+def test_a_plain_sfd_imports_neither_numba_nor_xarray(tmp_path):
     cat = _catalog(tmp_path)
     out = tmp_path / "sfd"
     code = (
@@ -35,7 +37,7 @@ def test_a_plain_sfd_imports_neither_pandas_numba_nor_xarray(tmp_path):
         "from rockcat.cli import main\n"
         f"for extra in ([], ['--max-range', '10']):\n"
         f"    assert main(['sfd', '--no-dedupe', '--catalog', {str(cat)!r}, '--out', {str(out)!r}] + extra) == 0\n"
-        "print(sorted(m for m in ('pandas', 'numba', 'xarray') if m in sys.modules))\n"
+        "print(sorted(m for m in ('numba', 'xarray') if m in sys.modules))\n"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "6 rocks over 50.0 m^2" in run.stdout and "5 rocks over 20.0 m^2" in run.stdout  # under 10 m: 5 rocks, 10 bands

@@ -3,12 +3,14 @@
 Read (every key optional):
 
 * ``model`` (sensor model), ``site``, ``captured_at`` (ISO time), ``intensity_field``;
-* ``units``: ``"m"`` or ``"mm"`` (also ``"metres"``/``"meters"``, ``"millimetres"``/
-  ``"millimeters"``), or a mapping with ``xyz`` or ``points`` giving one of those
+* ``units``: ``"m"``, ``"cm"`` or ``"mm"`` (also the words spelt out, ``"metres"``,
+  ``"millimeters"``, ...), or a mapping with ``xyz`` or ``points`` giving one of those
   (``{"xyz": "m", "intensity": "DN"}``, as several drivers write it);
 * the pose, a 4 x 4 sensor-to-world matrix (row-major nested lists, or 16 numbers),
   under ``sensor_to_world`` (rockcat's key) or ``world_from_sensor``;
-* ``world_up``: the world's up direction (3 numbers; default +z).
+* ``world_up``: the world's up direction (3 numbers; default +z);
+* ``fov_deg``, ``width``, ``height``, ``frames``: a description of the sensor that the
+  frames themselves carry, accepted without a note.
 
 Anything else — unknown keys, a units word rockcat cannot read, a pose that is not a
 finite 4 x 4 — is ignored with a note in each scene's record (the data decides instead:
@@ -26,10 +28,13 @@ import numpy as np
 from rockcat.errors import InputError
 
 UNIT_WORDS = {"m": "m", "meter": "m", "meters": "m", "metre": "m", "metres": "m",
+              "cm": "cm", "centimeter": "cm", "centimeters": "cm", "centimetre": "cm", "centimetres": "cm",
               "mm": "mm", "millimeter": "mm", "millimeters": "mm", "millimetre": "mm", "millimetres": "mm"}
+UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}  # metres per unit
 POSE_KEYS = ("sensor_to_world", "world_from_sensor")
 TEXT_KEYS = ("model", "site", "captured_at", "intensity_field")
-KNOWN = set(TEXT_KEYS) | set(POSE_KEYS) | {"units", "world_up"}
+DESCRIPTIVE = {"fov_deg", "width", "height", "frames"}  # sensor description rockcat takes from the frames
+KNOWN = set(TEXT_KEYS) | set(POSE_KEYS) | DESCRIPTIVE | {"units", "world_up"}
 
 
 def _units(value, notes: list[str]) -> str | None:
@@ -38,7 +43,7 @@ def _units(value, notes: list[str]) -> str | None:
         value = next((value[k] for k in ("xyz", "points", "position", "positions") if k in value), None)
     if isinstance(value, str) and value.strip().lower() in UNIT_WORDS:
         return UNIT_WORDS[value.strip().lower()]
-    notes.append(f"capture.json: units {json.dumps(raw)[:80]} not read (rockcat reads m or mm), "
+    notes.append(f"capture.json: units {json.dumps(raw)[:80]} not read (rockcat reads m, cm or mm), "
                  "so the units are inferred from the ranges")
     return None
 

@@ -4,7 +4,7 @@ A capture directory (``<site>/<timestamp>/``) holds frames (``*.pcd`` — ascii,
 or binary_compressed — or ``*.ply``) with ``x y z`` and ``intensity``, organized
 (WIDTH x HEIGHT, NaN — or (0, 0, 0), the invalid-pixel marker of many TOF drivers,
 dropped with a note — for pixels without a return) or not, and optionally a
-``capture.json`` with the sensor ``model``, ``units`` (``m`` or ``mm``), ``site``,
+``capture.json`` with the sensor ``model``, ``units`` (``m``, ``cm`` or ``mm``), ``site``,
 ``captured_at``, ``sensor_to_world`` (4 x 4), ``world_up`` and ``intensity_field`` (the
 shapes other tools write are read too: ``capture_json.py``). Each frame is a scene;
 the ``tof-capture`` source (``plugins/sources/tof_capture.py``) makes a capture
@@ -41,7 +41,7 @@ import xarray as xr
 
 from rockcat.camera import quaternion_matrix
 from rockcat.errors import InputError, input_errors_only
-from rockcat.plugins.sources.capture_json import read_capture_json
+from rockcat.plugins.sources.capture_json import UNIT_SCALE, read_capture_json
 from rockcat.plugins.sources.ply_header import read_ply_header
 from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.plugins.tof.axes import CONVENTIONS, forward_axis
@@ -313,7 +313,7 @@ def _state(scene: Scene, path: Path, xyz: np.ndarray, inten: np.ndarray | None, 
         if units == "mm":
             notes.append(f"units: millimetres inferred (median range {float(np.median(r)):.4g} > "
                          f"{MM_IF_MEDIAN_OVER:g}; capture.json has no units)")
-    scale = 0.001 if units == "mm" else 1.0
+    scale = UNIT_SCALE[units]
     with np.errstate(invalid="ignore", over="ignore"):  # inf and NaN points are dropped below
         xyz = xyz * scale
     valid = np.isfinite(xyz).all(axis=1) & (np.isfinite(inten) | missing) & (np.abs(xyz) < 1e3).all(axis=1)
