@@ -79,12 +79,13 @@ def test_touching_rocks_are_split_small_ones_dropped_excluded_respected():
     prob[np.hypot(yy - 100, xx - 170) < 40] = 0.9  # touching the first: a waist between them
     prob[np.hypot(yy - 30, xx - 260) < 3] = 0.9  # too small
     prob[150:190, 230:290] = 0.9  # in the excluded area
+    prob[5:9, 20:120] = 0.9  # a sliver along the top: no rock
     excluded = np.zeros(prob.shape, bool)
     excluded[140:, 220:] = True
     lab = rocks_from_probability(prob, excluded, 0.5, 60)
     assert lab.max() == 2
     assert lab[100, 100] != lab[100, 170] and lab[100, 100] > 0 and lab[100, 170] > 0
-    assert not lab[excluded].any() and lab[30, 260] == 0
+    assert not lab[excluded].any() and lab[30, 260] == 0 and not lab[5:9].any()
 
 
 def _state(img):

@@ -8,21 +8,24 @@
    the nearest non-rock pixel, seeded by its maxima that stand at least ``SPLIT_H`` of
    the local rock radius above the saddles between them (a waist of a blob separates
    two rocks, a bump on one outline does not).
-4. Rocks smaller than the minimum area are dropped.
+4. Rocks smaller than the minimum area, and slivers (minor / major axis of the footprint's
+   second moments under ``MIN_AXIS_RATIO``), are dropped.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage as ndi
-from skimage.morphology import h_maxima
 from skimage.segmentation import watershed
 
+from rockcat.plugins.rover.extrema import h_maxima
 from rockcat.plugins.rover.regions import relabel_sequential
 
 BORDER_MAX_GREY = 0.02  # black border: darker than this share of the picture's 99th percentile
 BORDER_MAX_STD = 0.01   # ... and flatter than this (same units)
 SPLIT_H = 0.35          # watershed seeds: maxima this share of their radius above the saddles
+MIN_AXIS_RATIO = 0.2    # a rock's footprint: minor / major axis at least this (slivers along horizons and
+                        # frame edges are not rocks; a rock stands about half as high as it is wide)
 
 
 def black_border(grey: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -57,12 +60,26 @@ def rocks_from_probability(prob: np.ndarray, excluded: np.ndarray, threshold: fl
     dist = ndi.distance_transform_edt(rock).astype(np.float32)
     # seeds: maxima of the distance standing out by SPLIT_H of the local radius (at least 1 px)
     h = np.maximum(SPLIT_H * ndi.maximum_filter(dist, size=9), 1.0)
-    seeds = h_maxima(dist / h, 1.0)
+    seeds = h_maxima(np.round(dist / h * 16).astype(np.int32), 16)  # in 1/16 of the local h
     markers, _ = ndi.label(seeds & rock, structure=np.ones((3, 3)))
     lab = watershed(-dist, markers, mask=rock)
     rest, _ = ndi.label(rock & (lab == 0))  # components without a seed are rocks of their own
     lab = np.where(rest > 0, rest + lab.max(), lab)
-    area = np.bincount(lab.ravel())
-    small = area < max(min_area_px, 1)
-    small[0] = True
-    return relabel_sequential(np.where(small[lab], 0, lab).astype(np.int32))
+    drop = (np.bincount(lab.ravel()) < max(min_area_px, 1)) | (axis_ratio(lab) < MIN_AXIS_RATIO)
+    drop[0] = True
+    return relabel_sequential(np.where(drop[lab], 0, lab).astype(np.int32))
+
+
+def axis_ratio(lab: np.ndarray) -> np.ndarray:
+    """Return per label 0..max the minor / major axis ratio of its pixels' second moments
+    (1 for a disc or a single pixel; label 0 included)."""
+    rr, cc = np.nonzero(lab)
+    k = lab[rr, cc]
+    m = int(lab.max()) + 1
+    n = np.maximum(np.bincount(k, minlength=m), 1)
+    mr, mc = np.bincount(k, rr, m) / n, np.bincount(k, cc, m) / n
+    vrr = np.bincount(k, rr * rr, m) / n - mr * mr + 1 / 12  # + a pixel's own extent
+    vcc = np.bincount(k, cc * cc, m) / n - mc * mc + 1 / 12
+    vrc = np.bincount(k, rr * cc, m) / n - mr * mc
+    half, disc = 0.5 * (vrr + vcc), np.sqrt(0.25 * (vrr - vcc) ** 2 + vrc * vrc)
+    return np.sqrt(np.maximum(half - disc, 0) / np.maximum(half + disc, 1e-12))
