@@ -53,7 +53,7 @@ from rockcat.plugin import Stage
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.grouping import find_soil, group_rocks
 from rockcat.plugins.rover.pixel_rocks import black_border, rocks_from_probability
-from rockcat.plugins.rover.rock_pixels import rock_probability
+from rockcat.plugins.rover.rock_pixels import rock_probability, working_scale
 from rockcat.plugins.rover.regions import (adjacency, image_gradient, local_std, region_stats, relabel_sequential,
                                           ring_contrast)
 
@@ -83,7 +83,7 @@ class ClassifyParams:
         metadata={"help": "no XYZ: rocks from the pixel model, from boundary grouping, or the paper's rules (every small segment)"})
     pixel_short_side: int = field(default=512, metadata={"help": "pixel model: working resolution, shorter side (px)"})
     pixel_threshold: float = field(default=0.4, metadata={"help": "pixel model: rock where P(rock) is above this"})
-    pixel_min_area: float = field(default=2e-4, metadata={"help": "pixel model: smallest rock (share of the picture's pixels)"})
+    pixel_min_area: int = field(default=64, metadata={"help": "pixel model: smallest rock (px at the model's working resolution)"})
     group_with_xyz: bool = field(default=True, metadata={"help": "group image rocks with XYZ too (far-field candidates for merge)"})
 
 
@@ -204,7 +204,8 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     if image_only and p.image_method == "pixels":
         prob = rock_probability(state["image_dn"].values, valid, p.pixel_short_side)
         never = sky_r[seg] | black_border(state["image_dn"].values, valid)
-        grouped = rocks_from_probability(prob, never, p.pixel_threshold, int(round(p.pixel_min_area * seg.size)))
+        per_px = working_scale(seg.shape, p.pixel_short_side) ** 2  # working pixels per picture pixel
+        grouped = rocks_from_probability(prob, never, p.pixel_threshold, int(round(p.pixel_min_area / per_px)))
         extra["rock_probability"] = (("y", "x"), prob, {"description": "P(rock) of the pixel model"})
     elif (image_only and p.image_method == "grouping") or (not image_only and p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
