@@ -85,17 +85,27 @@ def test_pds_reader(seeds, ops, bias, pair):
         _check_scan_and_load(mer.SOURCE, root)
 
 
-@FUZZ
-@given(ops=OPS, bias=HEADER_BIAS, which=st.integers(0, 1))
-def test_pcd_reader(seeds, ops, bias, which):
-    data = seeds["pcd"][which]
-    head_len = data.index(b"DATA") + 12
+def _fuzz_frame(data: bytes, header_end: bytes, suffix: str, ops, bias) -> None:
+    """Mutate a TOF frame (mostly in its header, up to ``header_end``) and scan and load it."""
+    head_len = data.index(header_end) + len(header_end) + 1
     ops = [(k, p % head_len if bias else p, v) for k, p, v in ops]
     with tempfile.TemporaryDirectory() as d:
         root = Path(d)
         (root / "site" / "20260101T000000Z").mkdir(parents=True)
-        (root / "site" / "20260101T000000Z" / "frame_0000.pcd").write_bytes(_mutate(data, ops))
+        (root / "site" / "20260101T000000Z" / f"frame_0000{suffix}").write_bytes(_mutate(data, ops))
         _check_scan_and_load(tof.SOURCE, root)
+
+
+@FUZZ
+@given(ops=OPS, bias=HEADER_BIAS, which=st.integers(0, 1))
+def test_pcd_reader(seeds, ops, bias, which):
+    _fuzz_frame(seeds["pcd"][which], b"DATA ascii" if which == 0 else b"DATA binary", ".pcd", ops, bias)
+
+
+@FUZZ
+@given(ops=OPS, bias=HEADER_BIAS, which=st.integers(0, 1))
+def test_ply_reader(seeds, ops, bias, which):
+    _fuzz_frame(seeds["ply"][which], b"end_header", ".ply", ops, bias)
 
 
 def write_ply(path: Path, xyz: np.ndarray, ascii_: bool) -> None:
@@ -104,19 +114,6 @@ def write_ply(path: Path, xyz: np.ndarray, ascii_: bool) -> None:
 
     pc = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.nan_to_num(xyz).astype(np.float32)))
     assert o3d.t.io.write_point_cloud(str(path), pc, write_ascii=ascii_)
-
-
-@FUZZ
-@given(ops=OPS, bias=HEADER_BIAS, which=st.integers(0, 1))
-def test_ply_reader(seeds, ops, bias, which):
-    data = seeds["ply"][which]
-    head_len = data.index(b"end_header") + 11
-    ops = [(k, p % head_len if bias else p, v) for k, p, v in ops]
-    with tempfile.TemporaryDirectory() as d:
-        root = Path(d)
-        (root / "site" / "20260101T000000Z").mkdir(parents=True)
-        (root / "site" / "20260101T000000Z" / "frame_0000.ply").write_bytes(_mutate(data, ops))
-        _check_scan_and_load(tof.SOURCE, root)
 
 
 def test_lying_label_never_allocates():
