@@ -86,6 +86,10 @@ def test_touching_rocks_are_split_small_ones_dropped_excluded_respected():
     assert lab.max() == 2
     assert lab[100, 100] != lab[100, 170] and lab[100, 100] > 0 and lab[100, 170] > 0
     assert not lab[excluded].any() and lab[30, 260] == 0 and not lab[5:9].any()
+    doubtful = np.zeros(prob.shape, bool)
+    doubtful[:, :120] = True  # the first rock lies on doubtful pixels (beside a black border)
+    lab2 = rocks_from_probability(prob, excluded, 0.5, 60, doubtful)
+    assert lab2.max() == 1 and lab2[100, 100] == 0 and lab2[100, 170] > 0
 
 
 def _state(img):

@@ -52,7 +52,7 @@ from rockcat.camera import CAHV, elevation_map
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.grouping import find_soil, group_rocks
-from rockcat.plugins.rover.pixel_rocks import black_border, rocks_from_probability
+from rockcat.plugins.rover.pixel_rocks import BORDER_REACH, black_border, near, rocks_from_probability
 from rockcat.plugins.rover.rock_pixels import rock_probability, working_scale
 from rockcat.plugins.rover.regions import (adjacency, image_gradient, local_std, region_stats, relabel_sequential,
                                           ring_contrast)
@@ -203,9 +203,10 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     extra = {}
     if image_only and p.image_method == "pixels":
         prob = rock_probability(state["image_dn"].values, valid, p.pixel_short_side)
-        never = sky_r[seg] | black_border(state["image_dn"].values, valid)
-        per_px = working_scale(seg.shape, p.pixel_short_side) ** 2  # working pixels per picture pixel
-        grouped = rocks_from_probability(prob, never, p.pixel_threshold, int(round(p.pixel_min_area / per_px)))
+        border = black_border(state["image_dn"].values, valid)
+        scale = working_scale(seg.shape, p.pixel_short_side)  # working pixels per picture pixel, along a side
+        grouped = rocks_from_probability(prob, sky_r[seg] | border, p.pixel_threshold,
+                                         int(round(p.pixel_min_area / scale ** 2)), near(border, BORDER_REACH / scale))
         extra["rock_probability"] = (("y", "x"), prob, {"description": "P(rock) of the pixel model"})
     elif (image_only and p.image_method == "grouping") or (not image_only and p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)

@@ -8,7 +8,9 @@
    the nearest non-rock pixel, seeded by its maxima that stand at least ``SPLIT_H`` of
    the local rock radius above the saddles between them (a waist of a blob separates
    two rocks, a bump on one outline does not).
-4. Rocks smaller than the minimum area, and slivers (minor / major axis of the footprint's
+4. Rocks lying mostly within ``BORDER_REACH`` working pixels of a black border are
+   dropped (the border's step edge looks like a lit face beside a shadow to the
+   features); so are rocks smaller than the minimum area, and slivers (minor / major axis of the footprint's
    second moments under ``MIN_AXIS_RATIO``), are dropped.
 """
 
@@ -24,6 +26,7 @@ from rockcat.plugins.rover.regions import relabel_sequential
 BORDER_MAX_GREY = 0.02  # black border: darker than this share of the picture's 99th percentile
 BORDER_MAX_STD = 0.01   # ... and flatter than this (same units)
 SPLIT_H = 0.35          # watershed seeds: maxima this share of their radius above the saddles
+BORDER_REACH = 6        # a black border's edge reads as a rock's shadow side for this many working px
 MIN_AXIS_RATIO = 0.2    # a rock's footprint: minor / major axis at least this (slivers along horizons and
                         # frame edges are not rocks; a rock stands about half as high as it is wide)
 
@@ -49,10 +52,18 @@ def black_border(grey: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return border | (ndi.binary_dilation(border, iterations=2) & ((g < BORDER_MAX_GREY) | ~valid))
 
 
-def rocks_from_probability(prob: np.ndarray, excluded: np.ndarray, threshold: float, min_area_px: int) -> np.ndarray:
+def near(mask: np.ndarray, reach_px: float) -> np.ndarray:
+    """Return the pixels within ``reach_px`` of ``mask`` (bool; ``mask`` itself included)."""
+    if not mask.any():
+        return mask
+    return ndi.distance_transform_edt(~mask) <= reach_px
+
+
+def rocks_from_probability(prob: np.ndarray, excluded: np.ndarray, threshold: float, min_area_px: int,
+                           doubtful: np.ndarray | None = None) -> np.ndarray:
     """Return rock labels (int32, 1..k in raster order, 0 none) from ``prob`` (P(rock) per
-    pixel) outside ``excluded``: thresholded, split at waists, rocks under ``min_area_px``
-    dropped."""
+    pixel) outside ``excluded``: thresholded, split at waists; rocks under ``min_area_px``,
+    slivers and rocks more than half on ``doubtful`` pixels dropped."""
     rock = (prob > threshold) & ~excluded
     rock = ndi.binary_opening(rock, structure=np.ones((3, 3), bool)) if rock.any() else rock
     if not rock.any():
@@ -65,7 +76,10 @@ def rocks_from_probability(prob: np.ndarray, excluded: np.ndarray, threshold: fl
     lab = watershed(-dist, markers, mask=rock)
     rest, _ = ndi.label(rock & (lab == 0))  # components without a seed are rocks of their own
     lab = np.where(rest > 0, rest + lab.max(), lab)
-    drop = (np.bincount(lab.ravel()) < max(min_area_px, 1)) | (axis_ratio(lab) < MIN_AXIS_RATIO)
+    area = np.bincount(lab.ravel())
+    drop = (area < max(min_area_px, 1)) | (axis_ratio(lab) < MIN_AXIS_RATIO)
+    if doubtful is not None:
+        drop |= np.bincount(lab.ravel(), weights=doubtful.ravel(), minlength=area.size) > 0.5 * area
     drop[0] = True
     return relabel_sequential(np.where(drop[lab], 0, lab).astype(np.int32))
 
