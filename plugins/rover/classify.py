@@ -175,8 +175,9 @@ def _not_in_sky(lab: np.ndarray, sky: np.ndarray) -> np.ndarray:
 def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     """Add ``sky`` (bool), ``shadow`` (bool), ``small_cand`` (int32 labels 1..k, 0 none),
     ``pf_objects`` (int32 labels of large objects and shadows for the plane fit),
-    ``contrast_ok`` (bool), ``image_gradient`` (float, grey levels per pixel) and, with
-    XYZ, ``image_rocks`` (int32 labels grouped from the image)."""
+    ``contrast_ok`` (bool), ``image_gradient`` (float, grey levels per pixel), with XYZ
+    ``image_rocks`` (int32 labels grouped from the image), and image-only with the pixel
+    model ``rock_probability`` (float32, P(rock) per pixel)."""
     p = scaled(p, state)
     seg = state["segments"].values
     img8 = state["image8"].values
