@@ -21,7 +21,7 @@ from rockcat.plugin import sources
 from rockcat.process import run_pipeline
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
-from train_rock_pixels import HOLDOUT, held_out  # noqa: E402
+from train_rock_pixels import HOLDOUT, held_out, pairs  # noqa: E402
 
 pytestmark = [pytest.mark.slow, pytest.mark.realdata]
 
@@ -44,27 +44,29 @@ def _config(tmp_path: Path, method: str):
     return load_config(f)
 
 
+def _held_out(data: Path, kind: str) -> list[tuple[Path, Path]]:
+    """Return (picture, label) of the held-out pictures of one shared set, in name order."""
+    return [(pic, lab) for k, pic, lab in pairs(data) if k == kind and held_out(pic.stem, HOLDOUT)]
+
+
+def _ours_and_paper(pics: list[tuple[Path, Path]], tmp_path: Path) -> tuple[dict, dict]:
+    """Return the figures of the pixel model and of the paper's rule on ``pics``."""
+    return (_score(pics, _config(tmp_path, "pixels")).report(), _score(pics, _config(tmp_path, "paper")).report())
+
+
 def test_big_rocks_of_held_out_navcam_pictures(shared_data, tmp_path):
-    pics = []
-    for lab in sorted((shared_data / "ai4mars" / "labels").glob("*.png")):
-        if held_out(lab.stem, HOLDOUT) and (read_labels(lab).rock.sum() >= 300):
-            pics.append((shared_data / "ai4mars" / "images" / f"{lab.stem}.jpg", lab))
-    pics = pics[:40]
+    pics = [(pic, lab) for pic, lab in _held_out(shared_data, "ai4mars") if read_labels(lab).rock.sum() >= 300][:40]
     assert len(pics) == 40
-    ours = _score(pics, _config(tmp_path, "pixels")).report()
-    paper = _score(pics, _config(tmp_path, "paper")).report()
+    ours, paper = _ours_and_paper(pics, tmp_path)
     assert ours["rock_recall"] >= 0.7
     assert ours["pixel_iou"] >= 2 * paper["pixel_iou"]
     assert ours["terrain_share"] < paper["terrain_share"]
 
 
 def test_rock_areas_of_held_out_mastcam_panoramas(shared_data, tmp_path):
-    pics = [(shared_data / "marsscapes" / "images" / f"{lab.stem[:-6]}.jpg", lab)
-            for lab in sorted((shared_data / "marsscapes" / "labels").glob("*_color.png"))
-            if held_out(lab.stem[:-6], HOLDOUT)][:3]
+    pics = _held_out(shared_data, "marsscapes")[:3]
     assert len(pics) == 3
-    ours = _score(pics, _config(tmp_path, "pixels")).report()
-    paper = _score(pics, _config(tmp_path, "paper")).report()
+    ours, paper = _ours_and_paper(pics, tmp_path)
     assert ours["pixel_recall"] >= 0.4
     assert ours["pixel_precision"] >= 2 * paper["pixel_precision"]
     assert ours["far_terrain_share"] < paper["far_terrain_share"]

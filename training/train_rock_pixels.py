@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from rockcat.labels import read_labels
+from rockcat.labels import nearest, read_labels
 from rockcat.plugins.rover.rock_pixels import features, n_features, working_image
 from rockcat.plugins.rover.classify import ClassifyParams
 
@@ -75,10 +75,8 @@ def training_pixels(picture: Path, label: Path, per_image: int, rng: np.random.G
     g = working_image(grey, np.ones(grey.shape, bool), short_side)
     f = features(g)
     # labels at the working scale: nearest pixel
-    rr = np.minimum((np.arange(g.shape[0]) + 0.5) * grey.shape[0] / g.shape[0], grey.shape[0] - 1).astype(int)
-    cc = np.minimum((np.arange(g.shape[1]) + 0.5) * grey.shape[1] / g.shape[1], grey.shape[1] - 1).astype(int)
-    rock = lab.rock[np.ix_(rr, cc)]
-    use = ~ignore[np.ix_(rr, cc)]
+    rock = nearest(lab.rock, g.shape)
+    use = ~nearest(ignore, g.shape)
     pos = np.flatnonzero((rock & use).ravel())
     neg = np.flatnonzero((~rock & use).ravel())
     n_pos = min(pos.size, per_image // 2)

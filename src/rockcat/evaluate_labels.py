@@ -30,7 +30,7 @@ from scipy import ndimage as ndi
 
 from rockcat.errors import RockcatError
 from rockcat.evaluate import rasterise
-from rockcat.labels import Format, Labels, label_files, read_labels
+from rockcat.labels import Format, Labels, label_files, nearest, read_labels
 
 MIN_REGION_PX = 50  # Di et al.'s minimum region: a labelled rock smaller than this is no region of its own
 FOUND_SHARE = 0.5
@@ -102,10 +102,7 @@ def detections_mask(rocks, shape: tuple[int, int], picture_shape: tuple[int, int
     picture of another size (``picture_shape``) is scaled onto it."""
     if picture_shape is None or tuple(picture_shape) == tuple(shape):
         return rasterise(rocks, shape)
-    full = rasterise(rocks, picture_shape)
-    rr = np.minimum(((np.arange(shape[0]) + 0.5) * picture_shape[0] / shape[0]).astype(int), picture_shape[0] - 1)
-    cc = np.minimum(((np.arange(shape[1]) + 0.5) * picture_shape[1] / shape[1]).astype(int), picture_shape[1] - 1)
-    return full[np.ix_(rr, cc)]
+    return nearest(rasterise(rocks, picture_shape), shape)
 
 
 def _picture_shape(root: str, paths) -> tuple[int, int] | None:

@@ -116,6 +116,14 @@ def read_labels(path: Path, fmt: Format | None = None) -> Labels:
     return Labels(name, fmt, rock, np.ones(rock.shape, bool), ~rock, np.zeros(rock.shape, bool))
 
 
+def nearest(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Return ``mask`` resampled to ``shape`` by taking, for each output pixel, the input
+    pixel under its centre (labels and masks are never interpolated)."""
+    rr = np.minimum(((np.arange(shape[0]) + 0.5) * mask.shape[0] / shape[0]).astype(int), mask.shape[0] - 1)
+    cc = np.minimum(((np.arange(shape[1]) + 0.5) * mask.shape[1] / shape[1]).astype(int), mask.shape[1] - 1)
+    return mask[np.ix_(rr, cc)]
+
+
 def label_files(directory: Path) -> Iterator[Path]:
     """Yield the PNG label files under ``directory`` in name order."""
     yield from sorted(p for p in directory.rglob("*.png") if not p.name.startswith("."))
