@@ -34,6 +34,10 @@ def test_features_are_finite_and_of_the_declared_count():
 
 def test_tiles_agree_with_one_pass(monkeypatch):
     img, _ = _picture((700, 900))
+    # large-scale structure (a dark tract, a bright ridge) across the tile seams: what the
+    # widest features (sigma 16 against 64, the sigma-32 brightness) see from far away
+    yy, xx = np.mgrid[:700, :900]
+    img = img - 60 * (np.hypot(yy - 480, xx - 560) < 150) + 50 * (np.abs(xx - 0.4 * yy - 380) < 40)
     valid = np.ones(img.shape, bool)
     model = rock_pixels.load_model()
     tiled = rock_pixels.rock_probability(img, valid, 2000, model)

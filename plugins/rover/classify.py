@@ -9,7 +9,8 @@ Beyond the paper:
 
 * **Sky** is found first and excluded, so that neither sky nor "background = sky"
   ever happens. A region is sky when it is connected to the top edge through sky
-  regions (the top edge being each column's first valid pixel), is smooth (mean 5x5 local std under max(``sky_max_texture``, ``sky_texture_ratio`` x
+  regions (the top edge being each column's first pixel with data, below any black
+  border of a stitched panorama or PDS frame), is smooth (mean 5x5 local std under max(``sky_max_texture``, ``sky_texture_ratio`` x
   the median local std of the scene's ground, i.e. of pixels 5 deg below the horizon) —
   the 8-bit stretch scales sensor noise differently per image), is brighter than
   the median of the ground 5 deg below the horizon and, all together, not darker
@@ -56,6 +57,10 @@ from rockcat.plugins.rover.pixel_rocks import BORDER_REACH, black_border, near, 
 from rockcat.plugins.rover.rock_pixels import rock_probability, working_scale
 from rockcat.plugins.rover.regions import (adjacency, image_gradient, local_std, region_stats, relabel_sequential,
                                           ring_contrast)
+
+
+SKYLINE_WINDOW = 0.05  # the skyline's neighbourhood: this share of the picture's width
+SKYLINE_DIP = 0.05     # the sky ends at most this share of the picture's height below it
 
 
 @dataclass(frozen=True)
@@ -140,6 +145,9 @@ def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, cnt: np.n
                 sky[q] = True
                 frontier.append(q)
     if sky.any():
+        _, inside, _ = region_stats(seg, below_the_skyline(sky[seg]).astype(np.float32), n)
+        sky &= inside > 0.5
+    if sky.any():
         # sky is not darker than the ground it hangs over
         ground = ~sky
         ground_mean = np.average(mean[ground], weights=cnt[ground]) if ground.any() else 0.0
@@ -147,6 +155,26 @@ def _sky(state: xr.Dataset, seg: np.ndarray, n: int, img8: np.ndarray, cnt: np.n
         if sky_mean < ground_mean:
             sky[:] = False
     return sky
+
+
+def below_the_skyline(sky: np.ndarray) -> np.ndarray:
+    """Return the part of the sky pixels ``sky`` (bool) that a sky can be: in each column one
+    unbroken run down from its first sky pixel, ending at most
+    ``SKYLINE_DIP`` of the picture's height below the column's neighbourhood (the median
+    skyline over ``SKYLINE_WINDOW`` of its width). Hills rise above that line and are kept;
+    smooth bright ground that the region growth reached through the horizon hangs below it
+    and is cut."""
+    rows, cols = sky.shape
+    has = sky.any(axis=0)
+    if not has.any():
+        return sky
+    above = np.arange(rows)[:, None] < np.argmax(sky, axis=0)[None, :]  # over each column's first sky pixel
+    run = np.cumprod(sky | above, axis=0).astype(bool) & sky
+    last = np.where(has, rows - 1 - np.argmax(run[::-1], axis=0), -1).astype(np.float64)
+    fill = np.interp(np.arange(cols), np.flatnonzero(has), last[has])  # columns without sky: their neighbours'
+    window = max(int(SKYLINE_WINDOW * cols) | 1, 3)
+    line = ndi.median_filter(fill, size=window, mode="nearest")
+    return run & (np.arange(rows)[:, None] <= line[None, :] + SKYLINE_DIP * rows)
 
 
 def _contrast_keep(seg: np.ndarray, cand: np.ndarray, bg: np.ndarray, img8: np.ndarray, p: ClassifyParams) -> np.ndarray:
@@ -183,7 +211,10 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     img8 = state["image8"].values
     n = int(seg.max()) + 1
     elev = _elevation(state, seg.shape)
-    valid = np.isfinite(state["image_dn"].values)
+    dn = state["image_dn"].values
+    finite = np.isfinite(dn)
+    border = black_border(dn, finite)
+    valid = finite & ~border  # the black border of a stitched panorama or PDS frame is no data either
     _, invalid_frac, _ = region_stats(seg, (~valid).astype(np.float32), n)
     cnt, mean, std = region_stats(seg, img8, n)
     sky_r = _sky(state, seg, n, img8, cnt, mean, elev, valid, invalid_frac, p) if p.detect_sky else np.zeros(n, bool)
@@ -203,11 +234,11 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     grouped = None
     extra = {}
     if image_only and p.image_method == "pixels":
-        prob = rock_probability(state["image_dn"].values, valid, p.pixel_short_side)
-        border = black_border(state["image_dn"].values, valid)
+        prob = rock_probability(dn, finite, p.pixel_short_side)  # as trained: the border's pixels included
         scale = working_scale(seg.shape, p.pixel_short_side)  # working pixels per picture pixel, along a side
-        grouped = rocks_from_probability(prob, sky_r[seg] | border, p.pixel_threshold,
-                                         int(round(p.pixel_min_area / scale ** 2)), near(border, BORDER_REACH / scale))
+        grouped = _not_in_sky(rocks_from_probability(prob, sky_r[seg] | border, p.pixel_threshold,
+                                                     int(round(p.pixel_min_area / scale ** 2)),
+                                                     near(border, BORDER_REACH / scale)), sky_r[seg])
         extra["rock_probability"] = (("y", "x"), prob, {"description": "P(rock) of the pixel model"})
     elif (image_only and p.image_method == "grouping") or (not image_only and p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)

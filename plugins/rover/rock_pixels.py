@@ -22,7 +22,7 @@ they do not depend on the camera's gain, bit depth or exposure:
 The model (``rock_pixels.npz``) is trained by ``training/train_rock_pixels.py`` on the
 data that script names; inference is numpy only, deterministic, and runs in tiles so
 that memory stays bounded on panoramas (``TILE`` working pixels a side plus a
-``HALO`` of context, about 50 MB of features a tile).
+``HALO`` of context as wide as the widest kernel, about 100 MB of features a tile).
 """
 
 from __future__ import annotations
@@ -35,7 +35,9 @@ from scipy import ndimage as ndi
 
 SIGMAS = (1.0, 2.0, 4.0, 8.0, 16.0)
 TILE = 512
-HALO = 96  # 6 x the largest feature sigma, 3 x the large-scale brightness's
+TRUNCATE = 3.0  # Gaussian kernels end at this many sigma
+# the widest kernel's reach: the contrast of the largest scale is taken against 4 x its sigma
+HALO = int(TRUNCATE * 4 * SIGMAS[-1])
 MODEL_PATH = Path(__file__).with_name("rock_pixels.npz")
 
 
@@ -58,7 +60,7 @@ def n_features() -> int:
 
 def _scale_features(g: np.ndarray, s: float) -> list[np.ndarray]:
     """Return the six features of one scale ``s`` (px of ``g``) as arrays of ``g``'s shape."""
-    kw = {"truncate": 3.0}
+    kw = {"truncate": TRUNCATE}
     gs = ndi.gaussian_filter(g, s, **kw)
     dog = gs - ndi.gaussian_filter(g, 4.0 * s, **kw)
     grad = ndi.gaussian_gradient_magnitude(g, s, **kw) * s
@@ -113,7 +115,7 @@ def features(g: np.ndarray) -> np.ndarray:
             k += 1
         fs = np.stack(_scale_features(levels[k], s / 2 ** k), axis=-1)
         if s == SIGMAS[-1]:
-            fs = np.concatenate([fs, ndi.gaussian_filter(levels[k], 32.0 / 2 ** k, truncate=3.0)[..., None]], axis=-1)
+            fs = np.concatenate([fs, ndi.gaussian_filter(levels[k], 32.0 / 2 ** k, truncate=TRUNCATE)[..., None]], axis=-1)
         for j in range(k - 1, -1, -1):
             fs = _double(fs)[: shapes[j][0], : shapes[j][1]]
         out[..., col:col + fs.shape[-1]] = fs
