@@ -17,6 +17,8 @@ Version history (evolve only by adding nullable columns, and bump the version):
 * 5 — ``rocks`` gains ``at_image_border``: the footprint touches the border of the
   image (rover) or of the frame (TOF), so the rock continues out of view and its
   sizes are those of its visible part.
+* 6 — ``scenes`` gains ``failure_kind``: whether a failure was the input's fault or the
+  infrastructure's (the next run retries the latter by itself).
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -30,7 +32,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -114,6 +116,7 @@ SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("error_type", pa.string(), "exception class of a failure"),
     ("error", pa.string(), "one-line message naming the file and the cause"),
     ("error_stage", pa.string(), "slot and plugin that failed (or load)"),
+    ("failure_kind", pa.string(), "input (the scene's own fault: kept until its input or pipeline changes) or infrastructure (worker lost, out of memory, storage: the next run retries it)"),
     ("image_only", pa.bool_(), "true when the scene ran without XYZ"),
     ("n_rocks", pa.int32(), "rocks catalogued for the scene"),
     ("notes", pa.list_(pa.string()), "what the source and stages inferred about the input (units guessed, a rule swapped for one that fits the data)"),

@@ -146,7 +146,7 @@ class Catalog:
         Raises :class:`CatalogLockedError` naming the holder (host, pid, run, start
         time) when another run is writing.
         """
-        self.path.mkdir(parents=True, exist_ok=True)
+        self.path.mkdir(exist_ok=True)  # its parent must exist (run checks it first)
         lock_path = self.path / ".lock"
         fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         try:

@@ -22,7 +22,7 @@ deployments:
       workers: null
       dask_address: null
       force: false
-      retry_failed: true
+      retry_failed: false  # input failures wait for a changed input; infrastructure failures are retried anyway
     schedules:
       - cron: "0 2 * * *"
         timezone: "UTC"

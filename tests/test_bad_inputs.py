@@ -158,6 +158,7 @@ def test_each_bad_input_fails_alone_with_a_clear_message(corpus, tmp_path):
 
 
 def test_rerun_over_the_corpus_is_stable(corpus, tmp_path):
+    from rockcat.workflows.engine import RunFailed
     from rockcat.workflows.flow import reprocess
 
     root, cases, _ = corpus
@@ -165,6 +166,9 @@ def test_rerun_over_the_corpus_is_stable(corpus, tmp_path):
     first = reprocess(roots=[str(root)], catalog=cat, workers=0)
     again = reprocess(roots=[str(root)], catalog=cat, workers=0)
     assert again["ok"] == 0 and again["failed"] == 0 and again["skipped"] == first["ok"] + first["failed"]
-    retry = reprocess(roots=[str(root)], catalog=cat, workers=0, retry_failed=True)
-    assert retry["failed"] == len(cases) and retry["ok"] == 0
+    with pytest.raises(RunFailed) as failed:  # every due scene failed: the run did not do its job
+        reprocess(roots=[str(root)], catalog=cat, workers=0, retry_failed=True)
+    retry = failed.value.summary
+    assert retry["failed"] == len(cases) and retry["ok"] == 0 and retry["status"] == "failed"
+    assert {f["kind"] for f in retry["failures"]} == {"input"}
 

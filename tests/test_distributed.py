@@ -1,14 +1,9 @@
 """A run on a real `dask scheduler` with two `dask worker` processes on 127.0.0.1
 gives a catalogue row-for-row equal to the in-process run."""
 
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import pytest
 
-from prefect_server import free_port
+from dask_cluster import DaskCluster
 
 pytestmark = pytest.mark.slow
 VOLATILE = {"run_id", "processed_at"}
@@ -23,38 +18,9 @@ def _rows(cat):
 
 @pytest.fixture()
 def dask_cluster(tmp_path):
-    bin_ = Path(sys.executable).parent
-    port = free_port()
-    addr = f"tcp://127.0.0.1:{port}"
-    logs = open(tmp_path / "dask.log", "w")
-    procs = [subprocess.Popen([str(bin_ / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], stdout=logs, stderr=subprocess.STDOUT)]
-    for i in range(2):
-        procs.append(subprocess.Popen([str(bin_ / "dask"), "worker", addr, "--nthreads", "1", "--nworkers", "1",
-                                       "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"],
-                                      stdout=logs, stderr=subprocess.STDOUT))
-    from distributed import Client
-
-    t0 = time.time()
-    while True:
-        try:
-            with Client(addr, timeout="5s") as c:
-                if len(c.scheduler_info()["workers"]) == 2:
-                    break
-        except OSError:
-            pass
-        if time.time() - t0 > 90:
-            raise RuntimeError((tmp_path / "dask.log").read_text()[-3000:])
-        time.sleep(0.5)
-    yield addr
-    for p in procs[::-1]:
-        p.terminate()
-    for p in procs:
-        try:
-            p.wait(20)
-        except subprocess.TimeoutExpired:
-            p.kill()
-    logs.close()
+    cluster = DaskCluster(tmp_path, workers=2)
+    yield cluster.address
+    cluster.stop()
 
 
 def test_distributed_run_equals_local_run(tmp_path, small_archive, dask_cluster):

@@ -2,6 +2,7 @@
 nightly deployment in deploy/prefect.yaml applied and run through a process worker."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -61,3 +62,30 @@ def test_nightly_deployment_applies_and_runs(prefect_api, tmp_path, small_archiv
     from rockcat.catalog.query import query
 
     assert query(cat, "SELECT count(*) FROM scenes WHERE status = 'ok'").column(0)[0].as_py() == 3
+
+
+def test_nightly_deployment_with_its_placeholder_parameters_fails_preflight_and_writes_nothing(prefect_api):
+    from prefect.client.orchestration import get_client
+
+    env = dict(prefect_api.env)
+    placeholder = Path("/data/rockcat-catalog")
+    existed = placeholder.exists()
+    r = _prefect(["work-pool", "create", "rockcat-process", "--type", "process"], env)
+    assert r.returncode == 0 or "already exists" in r.stdout + r.stderr, r.stdout + r.stderr
+    r = _prefect(["--no-prompt", "deploy", "--prefect-file", "deploy/prefect.yaml", "--all"], env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = _prefect(["deployment", "run", "rockcat-reprocess/nightly"], env)  # the shipped /data/... parameters
+    assert r.returncode == 0, r.stdout + r.stderr
+    run_id = re.search(r"UUID: ([0-9a-f-]{36})", r.stdout).group(1)
+    _prefect(["worker", "start", "--pool", "rockcat-process", "--type", "process", "--run-once"], env, timeout=600)
+
+    import asyncio
+
+    async def read():
+        async with get_client() as client:
+            return await client.read_flow_run(run_id)
+
+    run = asyncio.run(read())
+    assert run.state.is_failed(), run.state
+    assert "/data/archives/mer: archive root does not exist" in run.state.message, run.state.message
+    assert placeholder.exists() == existed  # nothing created on the worker host

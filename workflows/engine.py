@@ -3,9 +3,12 @@
 Orchestration is per scene and cheap: the flow process plans which scenes need work,
 submits one plain Dask task per scene (``rockcat.process.process_scene``, which never
 touches Prefect, so workers need no Prefect API), and commits each scene's catalogue
-part as its future completes, releasing the future at once (a dead worker then
-costs only the scenes it held). The catalogue has one writer — this process —
-holding the catalogue lock for the whole run.
+part as its future completes, releasing the future at once. Each task carries the
+configuration itself, so a lost worker loses only the scenes it held, and those are
+resubmitted (``INFRA_RETRIES`` times, after ``INFRA_BACKOFF_S`` x 2^attempt seconds);
+a scene that still fails for the infrastructure's sake is recorded as such and retried
+by the next run. The catalogue has one writer — this process — holding the catalogue
+lock for the whole run; a run with nothing to do does not create or touch it.
 """
 
 from __future__ import annotations
@@ -20,9 +23,29 @@ from typing import Any, Callable
 
 from rockcat.catalog.store import Catalog, CatalogWriter
 from rockcat.config import PipelineConfig
+from rockcat.errors import RockcatError
 from rockcat.plugin import KIND_PIPELINE, ScanProblem
-from rockcat.process import SceneOutcome, process_scene, scene_row
+from rockcat.process import (INFRASTRUCTURE_FAILURE, INPUT_FAILURE, SceneOutcome, process_scene,
+                             scene_row)
 from rockcat.scene import Scene, hash_files, safe_text
+
+INFRA_RETRIES = 2      # resubmissions of a scene whose worker was lost
+INFRA_BACKOFF_S = 1.0  # ... after this many seconds x 2^attempt
+
+#: Exit status of ``rockcat run`` and the flow's outcome (README, "Exit status").
+EXIT_OK, EXIT_PARTIAL, EXIT_FAILED = 0, 1, 3
+
+
+class RunFailed(RockcatError):
+    """The run did not do its job: scenes were due and none was catalogued. Carries the
+    run summary (``summary``, as :meth:`RunSummary.as_dict`); the message is its one line."""
+
+    def __init__(self, summary: dict[str, Any]):
+        self.summary = summary
+        super().__init__(summary.get("message") or "run failed")
+
+    def __reduce__(self):
+        return RunFailed, (self.summary,)
 
 
 @dataclass
@@ -45,8 +68,29 @@ class RunSummary:
     rocks: int = 0
     seconds: float = 0.0
     scan_seconds: float = 0.0
+    infrastructure_failed: int = 0
     failures: list[dict[str, str]] = field(default_factory=list)
     per_kind: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        """Return ``"ok"`` (nothing failed, or nothing to do), ``"partial"`` (some scenes
+        failed, some were catalogued) or ``"failed"`` (scenes were due and none was
+        catalogued: the run did not do its job)."""
+        if self.failed == 0:
+            return "ok"
+        return "partial" if self.ok > 0 else "failed"
+
+    @property
+    def exit_code(self) -> int:
+        return {"ok": EXIT_OK, "partial": EXIT_PARTIAL, "failed": EXIT_FAILED}[self.status]
+
+    def message(self) -> str:
+        """Return one line saying how the run went (the flow run's state message)."""
+        text = f"{self.ok} scenes ok, {self.failed} failed, {self.skipped} skipped"
+        if self.infrastructure_failed:
+            text += f" ({self.infrastructure_failed} for infrastructure reasons: the next run retries them)"
+        return {"ok": "", "partial": "partial: ", "failed": "failed: "}[self.status] + text
 
     def count(self, kind: str, status: str, rocks: int = 0) -> None:
         k = self.per_kind.setdefault(kind, {"ok": 0, "failed": 0, "skipped": 0, "rocks": 0})
@@ -57,7 +101,8 @@ class RunSummary:
         return {
             "run_id": self.run_id, "ok": self.ok, "failed": self.failed, "skipped": self.skipped,
             "rocks": self.rocks, "seconds": round(self.seconds, 3), "scan_seconds": round(self.scan_seconds, 3),
-            "failures": self.failures, "per_kind": self.per_kind,
+            "infrastructure_failed": self.infrastructure_failed, "status": self.status, "exit_code": self.exit_code,
+            "message": self.message(), "failures": self.failures, "per_kind": self.per_kind,
         }
 
 
@@ -88,7 +133,8 @@ def problem_scene(p: ScanProblem) -> Scene:
 def plan(scenes: list[Scene], problems: list[ScanProblem], catalog: Catalog, config: PipelineConfig,
          force: bool = False, retry_failed: bool = False) -> Plan:
     """Decide what to process: a scene whose input hash and pipeline hash are recorded
-    as ok is skipped (as is a recorded failure, unless ``retry_failed``); ``force``
+    as ok is skipped (as is a recorded failure of the input's own, unless
+    ``retry_failed``; a failure of the infrastructure is always retried); ``force``
     processes everything."""
     records = catalog.scene_records()
     out = Plan()
@@ -101,7 +147,8 @@ def plan(scenes: list[Scene], problems: list[ScanProblem], catalog: Catalog, con
         same = rec["input_hash"] == s.input_hash and rec["pipeline_hash"] == config.pipeline_hash(pipeline, s.source)
         if same and rec["status"] == "ok":
             out.skipped[s.scene_id] = "unchanged"
-        elif same and rec["status"] == "failed" and not retry_failed:
+        elif (same and rec["status"] == "failed" and not retry_failed
+              and rec.get("failure_kind") != INFRASTRUCTURE_FAILURE):
             out.skipped[s.scene_id] = "failed before (use --retry-failed)"
         else:
             out.todo.append(s)
@@ -135,21 +182,24 @@ def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, 
     and commit each as it finishes. Returns the run's summary."""
     summary = RunSummary(run_id)
     t0 = time.perf_counter()
-    records = catalog.scene_records()
-    with catalog.writer(run_id) as writer:
-        for ps, p in plan_.problems:
-            outcome = SceneOutcome(ps, "failed", None, error_type="InputError", error=f"{p.path}: {p.problem}",
-                                   error_stage=f"scan ({p.source or 'scan'})")
-            _finish(writer, outcome, config, records, summary, on_outcome)
+    records = catalog.scene_records() if (plan_.todo or plan_.problems) else {}
+    if plan_.todo or plan_.problems:
+        with catalog.writer(run_id) as writer:
+            for ps, p in plan_.problems:
+                outcome = SceneOutcome(ps, "failed", None, error_type="InputError", error=f"{p.path}: {p.problem}",
+                                       error_stage=f"scan ({p.source or 'scan'})", failure_kind=INPUT_FAILURE)
+                _finish(writer, outcome, config, records, summary, on_outcome)
 
-        def done(outcome: SceneOutcome) -> None:
-            _finish(writer, outcome, config, records, summary, on_outcome)
+            def done(outcome: SceneOutcome) -> None:
+                _finish(writer, outcome, config, records, summary, on_outcome)
 
-        if client is None:
-            for s in plan_.todo:
-                done(process_scene(s, config, run_id))
-        else:
-            _run_on_dask(client, plan_.todo, config, run_id, done)
+            if client is None:
+                for s in plan_.todo:
+                    done(process_scene(s, config, run_id))
+            else:
+                _run_on_dask(client, plan_.todo, config, run_id, done)
+    if plan_.skipped and not records:
+        records = catalog.scene_records()
     for sid in plan_.skipped:
         summary.skipped += 1
         kind = records.get(sid, {}).get("source_kind") or "unknown"
@@ -164,19 +214,32 @@ def _run_on_dask(client, scenes: list[Scene], config: PipelineConfig, run_id: st
 
     if not scenes:
         return
-    cfg = client.scatter(config, broadcast=True)
+
+    def submit(s: Scene):
+        # the configuration travels with every task (a few kB): nothing a lost worker
+        # held is needed by the scenes still to run
+        return client.submit(process_scene, s, config, run_id, key=f"scene-{run_id}-{uuid.uuid4().hex[:8]}",
+                             pure=False)
+
     futures = {}
     for s in scenes:
-        f = client.submit(process_scene, s, cfg, run_id, key=f"scene-{run_id}-{uuid.uuid4().hex[:8]}", pure=False)
-        futures[f.key] = (f, s)
-    for fut in as_completed([f for f, _ in futures.values()]):
-        _, scene = futures.pop(fut.key)
+        f = submit(s)
+        futures[f.key] = (f, s, 0)
+    pending = as_completed([f for f, _, _ in futures.values()])
+    for fut in pending:
+        _, scene, attempt = futures.pop(fut.key)
         try:
             outcome = fut.result()
-        except Exception as e:  # KilledWorker, lost connection: this scene only
+        except Exception as e:  # KilledWorker, lost connection, cancelled: the infrastructure, not the scene
+            if attempt < INFRA_RETRIES:
+                time.sleep(INFRA_BACKOFF_S * 2 ** attempt)
+                again = submit(scene)
+                futures[again.key] = (again, scene, attempt + 1)
+                pending.add(again)
+                continue
             outcome = SceneOutcome(scene, "failed", None, error_type=type(e).__name__,
-                                   error=f"{scene.path(0)}: worker failed: {type(e).__name__}: {e}"[:2000],
-                                   error_stage="dask")
+                                   error=f"{scene.path(0)}: worker failed {attempt + 1} times: {type(e).__name__}: {e}"[:2000],
+                                   error_stage="dask", failure_kind=INFRASTRUCTURE_FAILURE)
         finally:
             fut.release()
         done(outcome)
@@ -193,7 +256,7 @@ def _finish(writer: CatalogWriter, outcome: SceneOutcome, config: PipelineConfig
 
         outcome = SceneOutcome(outcome.scene, "failed", None, error_type=type(e).__name__,
                                error=safe_text(f"{outcome.scene.path(0)}: cannot store results: {type(e).__name__}: {e}")[:2000],
-                               error_stage="catalog")
+                               error_stage="catalog", failure_kind=INFRASTRUCTURE_FAILURE)
         try:
             commit(writer, outcome, config, previous_run)
         except Exception:
@@ -203,8 +266,9 @@ def _finish(writer: CatalogWriter, outcome: SceneOutcome, config: PipelineConfig
         summary.rocks += outcome.n_rocks
     else:
         summary.failed += 1
+        summary.infrastructure_failed += outcome.failure_kind == INFRASTRUCTURE_FAILURE
         summary.failures.append({"scene_id": safe_text(outcome.scene.scene_id), "stage": outcome.error_stage or "",
-                                 "error": outcome.error or ""})
+                                 "kind": outcome.failure_kind or INPUT_FAILURE, "error": outcome.error or ""})
     summary.count(outcome.scene.kind, outcome.status, outcome.n_rocks)
     if on_outcome is not None:
         on_outcome(outcome)
@@ -215,6 +279,7 @@ def summary_markdown(summary: RunSummary) -> str:
     lines = [
         f"# rockcat run {summary.run_id}",
         "",
+        f"- outcome: **{summary.status}** ({summary.message()})",
         f"- scenes ok: **{summary.ok}**, failed: **{summary.failed}**, skipped: **{summary.skipped}**",
         f"- rocks catalogued: **{summary.rocks}**",
         f"- processing time: {summary.seconds:.1f} s (scan {summary.scan_seconds:.1f} s)",
@@ -225,9 +290,9 @@ def summary_markdown(summary: RunSummary) -> str:
     for kind, c in sorted(summary.per_kind.items()):
         lines.append(f"| {kind} | {c['ok']} | {c['failed']} | {c['skipped']} | {c['rocks']} |")
     if summary.failures:
-        lines += ["", "## Failures", "", "| scene | stage | error |", "|---|---|---|"]
+        lines += ["", "## Failures", "", "| scene | stage | kind | error |", "|---|---|---|---|"]
         for f in summary.failures[:200]:
-            lines.append(f"| {f['scene_id']} | {f['stage']} | {f['error'].replace('|', '/')} |")
+            lines.append(f"| {f['scene_id']} | {f['stage']} | {f['kind']} | {f['error'].replace('|', '/')} |")
     return "\n".join(lines)
 
 

@@ -1,9 +1,13 @@
 """The Prefect flow ``rockcat-reprocess``: scan, plan, process on Dask, summarise.
 
 Tasks are per step, not per scene or rock (every Prefect task run costs API calls):
-``scan`` reads labels, ``plan`` decides what changed, ``process`` runs the scenes as
-plain Dask tasks and commits each catalogue part as it finishes, and the run ends
-with a Markdown artifact summarising it. Set ``PREFECT_API_URL`` to report to a
+``preflight`` checks the roots, the catalogue's folder, the configuration and the Dask
+address before anything is written, ``scan`` reads labels, ``plan`` decides what
+changed, ``process`` runs the scenes as plain Dask tasks and commits each catalogue
+part as it finishes, and the run ends with a Markdown artifact summarising it. The
+flow run ends Completed when every due scene was catalogued (or nothing was due),
+Completed with a "partial: ..." message when some failed, and Failed when scenes were
+due and none was catalogued (``engine.RunSummary.status``). Set ``PREFECT_API_URL`` to report to a
 running Prefect server (its UI then shows the run, the task states and the
 artifact); without it Prefect starts one temporary server for the flow process
 only — the Dask workers never talk to Prefect.
@@ -18,6 +22,7 @@ from typing import Any
 from prefect import flow, task
 from prefect.artifacts import create_markdown_artifact
 from prefect.cache_policies import NO_CACHE
+from prefect.states import Completed, Failed
 
 from rockcat.catalog.store import Catalog
 from rockcat.config import load_config
@@ -25,6 +30,14 @@ from rockcat.plugin import sources
 from rockcat.scan import scan_roots
 from rockcat.workflows import engine
 from rockcat.workflows.cluster import dask_client
+from rockcat.workflows.preflight import preflight
+
+
+@task(name="preflight", cache_policy=NO_CACHE)
+def preflight_task(roots: list[str], catalog: str, config_path: str | None, dask_address: str | None) -> None:
+    """Refuse the run, writing nothing, when a root, the catalogue's folder, the
+    configuration or the Dask address is unusable."""
+    preflight(roots, catalog, config_path, dask_address)
 
 
 @task(name="scan", cache_policy=NO_CACHE)
@@ -63,16 +76,21 @@ def process_task(plan: engine.Plan, catalog: str, config, run_id: str, workers: 
 def reprocess(roots: list[str], catalog: str, config: str | None = None, workers: int | None = None,
               dask_address: str | None = None, force: bool = False, retry_failed: bool = False,
               progress: bool = False) -> dict[str, Any]:
-    """Reprocess archives into a catalogue; return the run summary as a dict.
+    """Reprocess archives into a catalogue; return the run summary as a dict (``status``
+    ok or partial, ``exit_code`` 0 or 1). A run that catalogued none of the scenes due
+    ends Failed and raises :class:`engine.RunFailed`, whose ``summary`` is the same dict.
 
     ``workers``: LocalCluster worker processes (default: one per core; 0 runs in the
     flow process). ``dask_address``: use a running scheduler instead.
     """
     run_id = engine.new_run_id()
+    preflight_task(roots, catalog, config, dask_address)
     cfg, result, scan_seconds = scan_task(roots, config)
     plan = plan_task(result, catalog, cfg, force, retry_failed)
     summary = process_task(plan, catalog, cfg, run_id, workers, dask_address, progress)
     summary.scan_seconds = scan_seconds
     create_markdown_artifact(engine.summary_markdown(summary), key="rockcat-run-summary",
                              description=f"rockcat run {run_id}")
-    return summary.as_dict()
+    if summary.status == "failed":
+        return Failed(message=summary.message(), data=engine.RunFailed(summary.as_dict()))
+    return Completed(message=summary.message() or None, data=summary.as_dict())

@@ -1,7 +1,10 @@
 """The ``rockcat`` command line.
 
 Errors are one line on stderr and a non-zero exit (2 for bad input or configuration,
-1 for anything unexpected); ``--verbose`` shows the traceback.
+1 for anything unexpected); ``--verbose`` shows the traceback. ``rockcat run`` exits 0
+when every due scene was catalogued (or nothing was due), 1 when some scenes failed,
+3 when scenes were due and none was catalogued. Tables go to a terminal as tables and
+to a pipe or file as tab-separated text with nothing cut.
 """
 
 from __future__ import annotations
@@ -19,12 +22,44 @@ DEFAULT_CATALOG = os.environ.get("ROCKCAT_CATALOG", "rockcat-catalog")
 # the temporary Prefect server would try to send usage telemetry (and log an error
 # on every offline run); set PREFECT_SERVER_ANALYTICS_ENABLED=true to allow it
 os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+# without PREFECT_API_URL a run starts a temporary Prefect server; Prefect waits 20 s for
+# it by default, too short on a busy machine (it is started once more if that fails)
+PREFECT_STARTUP_TIMEOUT_S = 90
+os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", str(PREFECT_STARTUP_TIMEOUT_S))
 
 
 def _console():
     from rich.console import Console
 
     return Console()
+
+
+def _table(title: str, columns: list[str], rows: list[list[str]]) -> None:
+    """Print a table: drawn on a terminal, tab-separated (whole values, no markup) when
+    standard output is a pipe or a file."""
+    if not sys.stdout.isatty():
+        print(f"# {title}")
+        print("\t".join(columns))
+        for r in rows:
+            print("\t".join(str(v) for v in r))
+        return
+    from rich.markup import escape
+    from rich.table import Table
+
+    t = Table(title=escape(title), title_justify="left")
+    for c in columns:
+        t.add_column(c, overflow="fold")
+    for r in rows:
+        t.add_row(*(escape(str(v)) for v in r))
+    _console().print(t)
+
+
+def _line(text: str, style: str | None = None) -> None:
+    """Print one line of text as it is (rich markup never interpreted), styled on a terminal."""
+    if not sys.stdout.isatty():
+        print(text)
+        return
+    _console().print(text, style=style, markup=False, highlight=False, soft_wrap=True)
 
 
 def cmd_plugins(args) -> int:
@@ -55,8 +90,6 @@ def cmd_plugins(args) -> int:
 
 
 def cmd_scan(args) -> int:
-    from rich.table import Table
-
     from rockcat.config import load_config
     from rockcat.plugin import sources
     from rockcat.scan import scan_roots
@@ -65,46 +98,71 @@ def cmd_scan(args) -> int:
     t0 = time.perf_counter()
     res = scan_roots(args.roots, {n: s for n, s in sources().items() if n in cfg.source_names})
     dt = time.perf_counter() - t0
-    t = Table(title=f"{len(res.scenes)} scenes in {dt:.2f} s", title_justify="left")
-    for c in ("scene", "kind", "source", "sol", "inputs"):
-        t.add_column(c)
-    for s in res.scenes[: args.limit]:
-        t.add_row(s.scene_id, s.kind, s.source, str(s.meta.get("sol", "")), ", ".join(s.paths))
-    con = _console()
-    con.print(t)
+    _table(f"{len(res.scenes)} scenes in {dt:.2f} s", ["scene", "kind", "source", "sol", "inputs"],
+           [[s.scene_id, s.kind, s.source, s.meta.get("sol", ""), ", ".join(s.paths)] for s in res.scenes[: args.limit]])
     if len(res.scenes) > args.limit:
-        con.print(f"... and {len(res.scenes) - args.limit} more")
+        _line(f"... and {len(res.scenes) - args.limit} more (--limit)")
     for p in res.problems:
-        con.print(f"[red]bad input[/] {p.path}: {p.problem}")
+        _line(f"bad input {p.path}: {p.problem}", style="red")
     return 0
 
 
 def _run(roots, catalog, config, workers, address, force, retry_failed, progress) -> dict:
-    from rockcat.config import load_config
+    from rockcat.workflows.preflight import preflight
 
-    load_config(config)  # refuse a bad configuration before anything starts
+    # refuse a missing root, catalogue folder, bad configuration or unreachable Dask
+    # scheduler before any server or cluster starts
+    preflight([str(r) for r in roots], str(catalog), config, address)
     from rockcat.workflows.flow import reprocess
 
-    return reprocess(roots=[str(r) for r in roots], catalog=str(catalog), config=config, workers=workers,
-                     dask_address=address, force=force, retry_failed=retry_failed, progress=progress)
+    for attempt in (1, 2):
+        try:
+            state = reprocess(roots=[str(r) for r in roots], catalog=str(catalog), config=config, workers=workers,
+                              dask_address=address, force=force, retry_failed=retry_failed, progress=progress,
+                              return_state=True)
+            break
+        except RuntimeError as e:
+            if "ephemeral Prefect API server" not in str(e):
+                raise
+            _stop_temporary_prefect_servers()  # the slow one must not linger beside the next
+            if attempt == 2:
+                from rockcat.errors import InfrastructureError
+
+                wait = os.environ["PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS"]
+                raise InfrastructureError(
+                    f"the temporary Prefect server did not start within {wait} s, twice (the machine is busy?): "
+                    "raise PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS, or run `prefect server start` and set "
+                    "PREFECT_API_URL=http://127.0.0.1:4200/api") from None
+    summary = state.result(raise_on_failure=False)
+    from rockcat.workflows.engine import RunFailed
+
+    if isinstance(summary, RunFailed):  # the run went through and catalogued nothing
+        return summary.summary
+    if isinstance(summary, BaseException):  # the flow itself failed: its error, one line
+        raise summary
+    return summary
+
+
+def _stop_temporary_prefect_servers() -> None:
+    """Stop the temporary Prefect server processes this process started (Prefect keeps
+    them per port and, when one is slow to answer, leaves its process running)."""
+    from prefect.server.api.server import SubprocessASGIServer
+
+    for server in list(getattr(SubprocessASGIServer, "_instances", {}).values()):
+        server.stop()
 
 
 def _print_summary(summary: dict) -> None:
-    from rich.table import Table
-
-    t = Table(title=f"run {summary['run_id']}: {summary['seconds']:.1f} s (scan {summary['scan_seconds']:.1f} s)",
-              title_justify="left")
-    for c in ("kind", "ok", "failed", "skipped", "rocks"):
-        t.add_column(c)
-    for kind, c in sorted(summary["per_kind"].items()):
-        t.add_row(kind, str(c["ok"]), str(c["failed"]), str(c["skipped"]), str(c["rocks"]))
-    t.add_row("all", str(summary["ok"]), str(summary["failed"]), str(summary["skipped"]), str(summary["rocks"]))
-    con = _console()
-    con.print(t)
+    rows = [[kind, c["ok"], c["failed"], c["skipped"], c["rocks"]] for kind, c in sorted(summary["per_kind"].items())]
+    rows.append(["all", summary["ok"], summary["failed"], summary["skipped"], summary["rocks"]])
+    _table(f"run {summary['run_id']}: {summary['seconds']:.1f} s (scan {summary['scan_seconds']:.1f} s)",
+           ["kind", "ok", "failed", "skipped", "rocks"], rows)
     for f in summary["failures"][:20]:
-        con.print(f"[red]failed[/] {f['scene_id']} [{f['stage']}]: {f['error']}")
+        _line(f"failed {f['scene_id']} [{f['stage']}, {f['kind']}]: {f['error']}", style="red")
     if len(summary["failures"]) > 20:
-        con.print(f"... {len(summary['failures']) - 20} more failures: see the scenes table")
+        _line(f"... {len(summary['failures']) - 20} more failures: see the scenes table")
+    if summary["message"]:
+        _line(f"run {summary['status']}: {summary['message']}", style=None if summary["status"] == "ok" else "red")
 
 
 def cmd_run(args) -> int:
@@ -114,7 +172,7 @@ def cmd_run(args) -> int:
         print(json.dumps(summary, indent=2))
     else:
         _print_summary(summary)
-    return 0
+    return summary["exit_code"]
 
 
 def _pixels(text: str) -> tuple[int, int]:
@@ -180,7 +238,7 @@ def cmd_demo(args) -> int:
         path = show_scene(catalog, sid, pics / f"{sid.replace(':', '_').replace('/', '_')}.png")
         con.print(f"picture: {path}")
     con.print(f"catalogue: {catalog}  (try: rockcat query --catalog {catalog} \"SELECT * FROM rocks LIMIT 5\")")
-    return 0
+    return summary["exit_code"]
 
 
 def cmd_query(args) -> int:
@@ -199,7 +257,8 @@ def cmd_query(args) -> int:
     else:
         import pandas as pd
 
-        with pd.option_context("display.max_rows", args.max_rows, "display.width", 200, "display.max_columns", 30):
+        with pd.option_context("display.max_rows", args.max_rows, "display.width", 200, "display.max_columns", 30,
+                               "display.max_colwidth", None):  # ids whole, to copy
             print(t.to_pandas().to_string(index=False, max_rows=args.max_rows))
     return 0
 
@@ -275,7 +334,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--limit", type=int, default=50)
     s.set_defaults(func=cmd_scan)
 
-    s = sub.add_parser("run", help="process archives into a catalogue (Prefect flow on Dask)")
+    s = sub.add_parser("run", help="process archives into a catalogue (Prefect flow on Dask)",
+                       description="Process archives into a catalogue. Exit status: 0 every due scene catalogued "
+                                   "(or nothing to do); 1 some scenes failed (the flow run Completed, its message "
+                                   "'partial: ...'); 2 refused before starting (a root, the catalogue's folder, the "
+                                   "configuration or the Dask address unusable: nothing written); 3 scenes were due "
+                                   "and none was catalogued (the flow run Failed), or the temporary Prefect server did not start.")
     s.add_argument("roots", nargs="+")
     s.add_argument("--catalog", required=True)
     s.add_argument("--config", help="pipeline configuration (TOML)")
@@ -381,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.verbose:
             raise
         print(f"rockcat: error: {e}", file=sys.stderr)
-        return 2
+        return getattr(e, "exit_code", 2)
     except KeyboardInterrupt:
         print("rockcat: interrupted", file=sys.stderr)
         return 130

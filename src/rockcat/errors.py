@@ -16,6 +16,13 @@ class RockcatError(Exception):
     """Base class of every error rockcat reports to a user."""
 
 
+class InfrastructureError(RockcatError):
+    """What a run needs around it (a Prefect API, a Dask cluster) could not be had; the
+    command exits 3, as a run that could not do its job."""
+
+    exit_code = 3
+
+
 class ConfigError(RockcatError):
     """A pipeline configuration names an unknown plugin or a bad parameter."""
 

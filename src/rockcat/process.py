@@ -23,6 +23,12 @@ from rockcat.scene import Scene, safe_text
 
 #: Errors worth a retry: the file system or network hiccupped, not the data.
 TRANSIENT = (TimeoutError, ConnectionError, BlockingIOError, InterruptedError)
+#: Failures that are not the input's fault: the machine ran out of memory, storage or
+#: network hiccupped past its retries. Recorded as ``failure_kind = "infrastructure"`` and
+#: retried by the next run; every other failure is the input's (``"input"``).
+INFRASTRUCTURE = (MemoryError,) + TRANSIENT
+INPUT_FAILURE = "input"
+INFRASTRUCTURE_FAILURE = "infrastructure"
 
 
 @dataclass
@@ -35,6 +41,7 @@ class SceneOutcome:
     error_type: str | None = None
     error: str | None = None
     error_stage: str | None = None
+    failure_kind: str | None = None  # INPUT_FAILURE or INFRASTRUCTURE_FAILURE when failed
     timings: dict[str, float] = field(default_factory=dict)
     image_only: bool | None = None
     site_frame: str | None = None
@@ -120,8 +127,10 @@ def _failed(scene: Scene, t_start: float) -> SceneOutcome:
         msg = f"{scene.path(0)}: {type(e).__name__}: {e}"
     msg = safe_text(msg)
     msg = " ".join(msg.split())[:2000]
+    kind = INFRASTRUCTURE_FAILURE if isinstance(e, INFRASTRUCTURE) else INPUT_FAILURE
     return SceneOutcome(scene, "failed", None, error_type=type(e).__name__, error=msg, error_stage=stage,
-                        timings={"total": time.perf_counter() - t_start}, traceback=traceback.format_exc())
+                        failure_kind=kind, timings={"total": time.perf_counter() - t_start},
+                        traceback=traceback.format_exc())
 
 
 def _meta_text(scene: Scene, key: str) -> str | None:
@@ -159,6 +168,7 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "error_type": outcome.error_type,
         "error": safe_text(outcome.error) if outcome.error else None,
         "error_stage": outcome.error_stage,
+        "failure_kind": outcome.failure_kind,
         "image_only": outcome.image_only,
         "n_rocks": outcome.n_rocks,
         "notes": [safe_text(n) for n in outcome.notes] or None,
