@@ -142,3 +142,19 @@ def test_a_temporary_prefect_server_that_cannot_start_is_one_line_and_exit_3(tmp
     assert len(errors) == 1 and "did not start" in errors[0] and "PREFECT_API_URL" in errors[0]
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "cat").exists()
+
+
+def test_a_rerun_with_nothing_to_do_starts_no_flow_run(tmp_path, small_archive):
+    from prefect.client.orchestration import get_client
+
+    async def count():
+        async with get_client() as client:
+            return len(await client.read_flow_runs(limit=200))
+
+    cat = str(tmp_path / "cat")
+    rc, out, err = _cli(["run", str(small_archive / "archive"), "--catalog", cat, "--workers", "0", "--no-progress"])
+    assert rc == 0, err
+    before = asyncio.run(count())
+    rc, out, err = _cli(["run", str(small_archive / "archive"), "--catalog", cat, "--workers", "0", "--no-progress"])
+    assert rc == 0 and "nothing to do: 3 scenes unchanged" in out, out + err
+    assert asyncio.run(count()) == before  # decided from the labels and the scenes table alone

@@ -26,6 +26,10 @@ os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
 # it by default, too short on a busy machine (it is started once more if that fails)
 PREFECT_STARTUP_TIMEOUT_S = 90
 os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", str(PREFECT_STARTUP_TIMEOUT_S))
+if not os.environ.get("PREFECT_API_URL"):
+    # the temporary server's own log (a traceback when its event queue is flushed while it
+    # stops) is noise to a rockcat user; a running server logs as its operator set it
+    os.environ.setdefault("PREFECT_SERVER_LOGGING_LEVEL", "CRITICAL")
 
 
 def _console():
@@ -112,7 +116,11 @@ def _run(roots, catalog, config, workers, address, force, retry_failed, progress
 
     # refuse a missing root, catalogue folder, bad configuration or unreachable Dask
     # scheduler before any server or cluster starts
-    preflight([str(r) for r in roots], str(catalog), config, address)
+    cfg = preflight([str(r) for r in roots], str(catalog), config, address)
+    if not force:
+        idle = _nothing_to_do([str(r) for r in roots], Path(catalog), cfg, retry_failed)
+        if idle is not None:
+            return idle
     from rockcat.workflows.flow import reprocess
 
     for attempt in (1, 2):
@@ -143,6 +151,27 @@ def _run(roots, catalog, config, workers, address, force, retry_failed, progress
     return summary
 
 
+def _nothing_to_do(roots: list[str], catalog: Path, cfg, retry_failed: bool) -> dict | None:
+    """Scan and plan as the flow would (labels and the scenes table only); return the
+    summary of a run with nothing to do, or None when there is work (then the flow runs,
+    with its Prefect server and Dask cluster). A no-op re-run costs its scan and plan."""
+    from rockcat.catalog.store import Catalog
+    from rockcat.plugin import sources
+    from rockcat.scan import scan_roots
+    from rockcat.workflows import engine
+
+    t0 = time.perf_counter()
+    res = scan_roots(roots, {n: s for n, s in sources().items() if n in cfg.source_names})
+    scan_s = time.perf_counter() - t0
+    cat = Catalog(catalog)
+    planned = engine.plan(res.scenes, res.problems, cat, cfg, False, retry_failed)
+    if planned.todo or planned.problems:
+        return None
+    summary = engine.execute(planned, cat, cfg, engine.new_run_id(), client=None)
+    summary.scan_seconds = scan_s
+    return summary.as_dict()
+
+
 def _stop_temporary_prefect_servers() -> None:
     """Stop the temporary Prefect server processes this process started (Prefect keeps
     them per port and, when one is slow to answer, leaves its process running)."""
@@ -161,8 +190,10 @@ def _print_summary(summary: dict) -> None:
         _line(f"failed {f['scene_id']} [{f['stage']}, {f['kind']}]: {f['error']}", style="red")
     if len(summary["failures"]) > 20:
         _line(f"... {len(summary['failures']) - 20} more failures: see the scenes table")
-    if summary["message"]:
-        _line(f"run {summary['status']}: {summary['message']}", style=None if summary["status"] == "ok" else "red")
+    if summary["status"] != "ok":
+        _line(f"run {summary['message']}", style="red")
+    elif summary["ok"] == summary["failed"] == 0:
+        _line(f"nothing to do: {summary['skipped']} scenes unchanged since they were catalogued or last failed")
 
 
 def cmd_run(args) -> int:
@@ -320,6 +351,17 @@ def cmd_compact(args) -> int:
     return 0
 
 
+def cmd_doctor(args) -> int:
+    from rockcat.doctor import checks
+
+    found = checks(args.catalog, args.roots, args.dask_address, start_server=not args.no_server)
+    for c in found:
+        _line(f"{'ok  ' if c.ok else 'FAIL'} {c.name}: {c.detail}", style=None if c.ok else "red")
+    bad = sum(not c.ok for c in found)
+    _line(f"{len(found) - bad} of {len(found)} checks passed" + ("" if not bad else f"; {bad} failed"))
+    return 1 if bad else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rockcat", description="Rock catalogues from mission data archives.")
     p.add_argument("--verbose", "-v", action="store_true", help="show tracebacks")
@@ -426,6 +468,16 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("compact", help="merge small catalogue files (no row lost or duplicated)")
     s.add_argument("--catalog", default=DEFAULT_CATALOG)
     s.set_defaults(func=cmd_compact)
+
+    s = sub.add_parser("doctor", help="check the installation and what an unattended run needs",
+                       description="Check Python, the packages (Open3D with libusb), the plugins, the Prefect API "
+                                   "(or that a temporary server starts), and optionally a Dask scheduler, archive "
+                                   "roots and the catalogue's folder and disk space. Exit 0 when all pass, else 1.")
+    s.add_argument("roots", nargs="*", help="archive roots to check")
+    s.add_argument("--catalog", help="catalogue to check (writable, disk space)")
+    s.add_argument("--dask-address", help="Dask scheduler to check, e.g. tcp://10.0.0.5:8786")
+    s.add_argument("--no-server", action="store_true", help="do not try starting a temporary Prefect server")
+    s.set_defaults(func=cmd_doctor)
 
     s = sub.add_parser("show", help="draw a scene's rocks, ellipses and axes to a PNG")
     s.add_argument("scene_id")
