@@ -19,12 +19,18 @@ def _truncate(path: Path) -> None:
 
 
 def _latest_flow_run():
+    """Return the flow run that ended last (scheduled runs of the tests' deployment aside)."""
     from prefect.client.orchestration import get_client
+    from prefect.client.schemas.filters import FlowRunFilter, FlowRunFilterState, FlowRunFilterStateType
+    from prefect.client.schemas.objects import StateType
     from prefect.client.schemas.sorting import FlowRunSort
+
+    ended = FlowRunFilter(state=FlowRunFilterState(type=FlowRunFilterStateType(
+        any_=[StateType.COMPLETED, StateType.FAILED, StateType.CRASHED])))
 
     async def read():
         async with get_client() as client:
-            (run,) = await client.read_flow_runs(sort=FlowRunSort.START_TIME_DESC, limit=1)
+            (run,) = await client.read_flow_runs(flow_run_filter=ended, sort=FlowRunSort.END_TIME_DESC, limit=1)
             return run
 
     return asyncio.run(read())
@@ -71,11 +77,22 @@ def test_empty_root_is_nothing_to_do_and_creates_no_catalogue(tmp_path):
     assert not (tmp_path / "cat").exists()
 
 
-def test_exit_status_and_flow_state_tell_the_truth(tmp_path, archive_copy):
+@pytest.fixture()
+def dask_address(tmp_path):
+    from dask_cluster import DaskCluster
+
+    cluster = DaskCluster(tmp_path, workers=2)
+    yield cluster.address
+    cluster.stop()
+
+
+@pytest.mark.slow
+def test_exit_status_and_flow_state_tell_the_truth(tmp_path, archive_copy, dask_address):
     ffls = sorted((archive_copy / "archive").rglob("*FFL*.IMG"))
     cat = str(tmp_path / "cat")
     _truncate(ffls[0])
-    rc, out, _ = _cli(["run", str(archive_copy / "archive"), "--catalog", cat, "--workers", "0", "--no-progress"])
+    on_dask = ["--dask-address", dask_address, "--no-progress"]
+    rc, out, _ = _cli(["run", str(archive_copy / "archive"), "--catalog", cat, *on_dask])
     assert rc == 1
     run = _latest_flow_run()
     assert run.state.is_completed() and run.state.message.startswith("partial: 2 scenes ok, 1 failed")
@@ -85,13 +102,11 @@ def test_exit_status_and_flow_state_tell_the_truth(tmp_path, archive_copy):
 
     for f in ffls[1:]:
         _truncate(f)
-    rc, out, _ = _cli(["run", str(archive_copy / "archive"), "--catalog", str(tmp_path / "cat2"), "--workers", "0",
-                       "--no-progress"])
+    rc, out, _ = _cli(["run", str(archive_copy / "archive"), "--catalog", str(tmp_path / "cat2"), *on_dask])
     assert rc == 3
     run = _latest_flow_run()
     assert run.state.is_failed() and run.state.message.startswith("failed: 0 scenes ok, 3 failed")
-    rc, out, _ = _cli(["run", str(archive_copy / "archive"), "--catalog", str(tmp_path / "cat2"), "--workers", "0",
-                       "--no-progress"])
+    rc, out, _ = _cli(["run", str(archive_copy / "archive"), "--catalog", str(tmp_path / "cat2"), *on_dask])
     assert rc == 0  # the same broken inputs again: nothing due, nothing to say
 
 
@@ -158,3 +173,15 @@ def test_a_rerun_with_nothing_to_do_starts_no_flow_run(tmp_path, small_archive):
     rc, out, err = _cli(["run", str(small_archive / "archive"), "--catalog", cat, "--workers", "0", "--no-progress"])
     assert rc == 0 and "nothing to do: 3 scenes unchanged" in out, out + err
     assert asyncio.run(count()) == before  # decided from the labels and the scenes table alone
+
+
+def test_a_run_on_a_temporary_prefect_server_prints_no_traceback(tmp_path, small_archive):
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "PREFECT_API_URL"}
+    env["PREFECT_HOME"] = str(tmp_path / "prefect-home")
+    exe = Path(sys.executable).with_name("rockcat")
+    done = subprocess.run([str(exe), "run", str(small_archive / "archive"), "--catalog", str(tmp_path / "cat"),
+                           "--workers", "0", "--no-progress"], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "Traceback" not in done.stderr and "Error flushing" not in done.stderr, done.stderr[-3000:]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import typing
+import warnings
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
@@ -196,15 +197,43 @@ def sources() -> dict[str, Source]:
 
 
 def _load(group: str, cls: type) -> dict:
-    found = {}
-    for ep in entry_points(group=group):
-        obj = ep.load()
+    """Return the plugins of entry-point ``group`` by name. A plugin that fails to import,
+    is not a ``cls`` or calls itself by another name is skipped with a warning naming it
+    (the rest of rockcat keeps working, as xarray's backend registry does); of two
+    plugins with one name, rockcat's own wins, else the first distribution in name
+    order, with a warning naming both."""
+    found: dict[str, Any] = {}
+    origin: dict[str, str] = {}
+    eps = sorted(entry_points(group=group), key=lambda ep: (_distribution(ep) != "rockcat", _distribution(ep), ep.name))
+    for ep in eps:
+        where = f"{ep.name} = {ep.value} ({_distribution(ep) or 'unknown distribution'})"
+        if ep.name in found:
+            warnings.warn(f"rockcat: two {group} plugins named {ep.name!r}: using {origin[ep.name]}, "
+                          f"ignoring {where}", RuntimeWarning, stacklevel=2)
+            continue
+        try:
+            obj = ep.load()
+        except Exception as e:  # a broken third-party plugin must not break every command
+            warnings.warn(f"rockcat: {group} plugin {where} failed to load and is skipped: {type(e).__name__}: {e}",
+                          RuntimeWarning, stacklevel=2)
+            continue
         if not isinstance(obj, cls):
-            raise ConfigError(f"entry point {ep.name} = {ep.value} in {group} is not a rockcat {cls.__name__}")
+            warnings.warn(f"rockcat: {group} plugin {where} is not a rockcat {cls.__name__}; skipped",
+                          RuntimeWarning, stacklevel=2)
+            continue
         if obj.name != ep.name:
-            raise ConfigError(f"entry point {ep.name} = {ep.value}: plugin calls itself {obj.name!r}")
+            warnings.warn(f"rockcat: {group} plugin {where} calls itself {obj.name!r}; skipped",
+                          RuntimeWarning, stacklevel=2)
+            continue
         found[ep.name] = obj
+        origin[ep.name] = where
     return dict(sorted(found.items()))
+
+
+def _distribution(ep) -> str:
+    """Return the name of the distribution that declares entry point ``ep`` ('' if unknown)."""
+    dist = getattr(ep, "dist", None)
+    return (dist.metadata["Name"] or "") if dist is not None else ""
 
 
 def stages_for(slot: str) -> dict[str, Stage]:
