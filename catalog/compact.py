@@ -4,7 +4,8 @@ Per rocks partition, the live rows of its part and compact files (those of each
 scene's live run) are written to one new compact file whose metadata lists the files
 it replaces; then those files are deleted. Readers skip files a compact file lists,
 so a crash between the two steps shows each row once. The scenes table is compacted
-the same way (newest record per scene). Runs under the catalogue lock.
+the same way (newest record per scene): by ``compact`` and at the end of every run
+(:func:`compact_scenes`). Runs under the catalogue lock.
 """
 
 from __future__ import annotations
@@ -48,13 +49,23 @@ def compact(path: str | Path) -> dict[str, int]:
                 f.unlink()
             stats["rocks"] += merged.num_rows
             stats["files_after"] += 1
-        scene_files = cat.files("scenes")
-        if scene_files:
-            dest = cat.scenes_dir / f"compact-{uuid.uuid4().hex}.parquet"
-            rel = [str(f.relative_to(cat.path)) for f in scene_files]
-            _write_atomic(scenes.cast(SCENES_SCHEMA), dest, {REPLACES_KEY: json.dumps(rel).encode()})
-            for f in scene_files:
-                f.unlink()
-            stats["scenes"] = scenes.num_rows
-            stats["files_after"] += 1
+        merged = compact_scenes(cat)
+        stats["scenes"] = scenes.num_rows
+        stats["files_after"] += 1 if merged else 0
     return stats
+
+
+def compact_scenes(cat: Catalog) -> int:
+    """Merge the live ``scenes`` files into one (newest record per scene); return how
+    many files were merged (0 when there were fewer than two). The caller holds the
+    catalogue lock; every run does this at its end, so a run reads one scenes file."""
+    scene_files = cat.files("scenes")
+    if len(scene_files) < 2:
+        return 0
+    scenes = cat.scenes()
+    dest = cat.scenes_dir / f"compact-{uuid.uuid4().hex}.parquet"
+    rel = [str(f.relative_to(cat.path)) for f in scene_files]
+    _write_atomic(scenes.cast(SCENES_SCHEMA), dest, {REPLACES_KEY: json.dumps(rel).encode()})
+    for f in scene_files:
+        f.unlink()
+    return len(scene_files)

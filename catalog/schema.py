@@ -19,6 +19,8 @@ Version history (evolve only by adding nullable columns, and bump the version):
   sizes are those of its visible part.
 * 6 — ``scenes`` gains ``failure_kind``: whether a failure was the input's fault or the
   infrastructure's (the next run retries the latter by itself).
+* 7 — ``scenes`` gains ``input_stats``: the inputs' sizes and modification times when
+  they were hashed, so that a re-scan of unchanged files does not read them again.
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -32,7 +34,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -110,6 +112,7 @@ SCENE_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("drive", pa.int32(), "ROVER_MOTION_COUNTER drive index"),
     ("acquired_at", _ts, "START_TIME of the product / capture time (UTC)"),
     ("input_hash", pa.string(), "BLAKE2b of the input files' bytes"),
+    ("input_stats", pa.list_(pa.int64()), "size (bytes) and modification time (ns) of each input when it was hashed, flattened: a re-scan reuses input_hash while they match (run --verify reads every byte)"),
     ("pipeline_hash", pa.string(), "hash of the pipeline that processed it"),
     ("pipeline", pa.string(), "resolved pipeline configuration (JSON)"),
     ("status", pa.string(), "ok or failed"),

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import pyarrow as pa
+import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
 from rockcat.catalog.schema import (
@@ -84,12 +85,19 @@ def _write_atomic(table: pa.Table, dest: Path, metadata: dict[bytes, bytes] | No
         os.close(dirfd)
 
 
+def _stat_key(path: Path) -> tuple[int, int]:
+    """Return (size, modification time in ns) of ``path``: what tells a rewritten file."""
+    st = path.stat()
+    return st.st_size, st.st_mtime_ns
+
+
 @dataclass
 class Catalog:
     """A catalogue folder. ``Catalog(path)`` only reads; writing needs :meth:`writer`."""
 
     path: Path
     _rock_parts: dict[str, list[Path]] = field(default_factory=dict, repr=False)
+    _scenes_memo: tuple | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
@@ -121,11 +129,21 @@ class Catalog:
         return [p for p in found if str(p.relative_to(self.path)) not in replaced]
 
     def scenes(self) -> pa.Table:
-        """Return the newest record of every scene (``SCENES_SCHEMA``)."""
+        """Return the newest record of every scene (``SCENES_SCHEMA``); read once per set
+        of live files (a run compacts its scenes records at its end, so that is one file)."""
         files = self.files("scenes")
         if not files:
             return SCENES_SCHEMA.empty_table()
-        t = pa.concat_tables([pq.read_table(f, schema=SCENES_SCHEMA) for f in files])
+        key = tuple((str(f), *_stat_key(f)) for f in files)
+        if self._scenes_memo is not None and self._scenes_memo[0] == key:
+            return self._scenes_memo[1]
+        t = pads.dataset([str(f) for f in files], schema=SCENES_SCHEMA, format="parquet").to_table()
+        t = self._newest(t)
+        self._scenes_memo = (key, t)
+        return t
+
+    @staticmethod
+    def _newest(t: pa.Table) -> pa.Table:
         if t.num_rows == 0:
             return t
         order = pa.compute.sort_indices(t, [("scene_id", "ascending"), ("processed_at", "descending")])
@@ -133,6 +151,18 @@ class Catalog:
         ids = t.column("scene_id").to_pylist()
         keep = [i for i in range(len(ids)) if i == 0 or ids[i] != ids[i - 1]]
         return t.take(pa.array(keep, pa.int64()))
+
+    def known_hashes(self) -> "KnownHashes":
+        """Return the input digests this catalogue records, by the inputs' absolute paths,
+        with the stats they were hashed at (for :func:`rockcat.scan.scan_roots`)."""
+        from rockcat.scene import KnownHashes
+
+        known = KnownHashes()
+        t = self.scenes().select(["root", "source_paths", "input_hash", "input_stats"])
+        for root, paths, digest, stats in zip(*(t.column(c).to_pylist() for c in t.column_names)):
+            if digest and stats and paths:
+                known.recorded[tuple(str(Path(root) / p) for p in paths)] = (tuple(stats), digest)
+        return known
 
     def scene_records(self) -> dict[str, dict[str, Any]]:
         """Return the newest scenes record per scene id, as dicts."""

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+from rockcat.catalog.compact import compact_scenes
 from rockcat.catalog.store import Catalog, CatalogWriter
 from rockcat.config import PipelineConfig
 from rockcat.errors import RockcatError
@@ -198,6 +199,7 @@ def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, 
                     done(process_scene(s, config, run_id))
             else:
                 _run_on_dask(client, plan_.todo, config, run_id, done)
+            compact_scenes(catalog)  # the next run (and every query) reads one scenes file
     if plan_.skipped and not records:
         records = catalog.scene_records()
     for sid in plan_.skipped:

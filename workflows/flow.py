@@ -41,12 +41,14 @@ def preflight_task(roots: list[str], catalog: str, config_path: str | None, dask
 
 
 @task(name="scan", cache_policy=NO_CACHE)
-def scan_task(roots: list[str], config_path: str | None):
-    """Scan the roots with the enabled sources (labels only)."""
+def scan_task(roots: list[str], config_path: str | None, catalog: str, verify: bool):
+    """Scan the roots with the enabled sources (labels, and the bytes of inputs whose
+    size or modification time differ from what the catalogue recorded; every byte with
+    ``verify``)."""
     config = load_config(config_path)
     enabled = {n: s for n, s in sources().items() if n in config.source_names}
     t0 = time.perf_counter()
-    result = scan_roots(roots, enabled)
+    result = scan_roots(roots, enabled, None if verify else Catalog(Path(catalog)).known_hashes())
     return config, result, time.perf_counter() - t0
 
 
@@ -75,17 +77,18 @@ def process_task(plan: engine.Plan, catalog: str, config, run_id: str, workers: 
 @flow(name="rockcat-reprocess", log_prints=True)
 def reprocess(roots: list[str], catalog: str, config: str | None = None, workers: int | None = None,
               dask_address: str | None = None, force: bool = False, retry_failed: bool = False,
-              progress: bool = False) -> dict[str, Any]:
+              progress: bool = False, verify: bool = False) -> dict[str, Any]:
     """Reprocess archives into a catalogue; return the run summary as a dict (``status``
     ok or partial, ``exit_code`` 0 or 1). A run that catalogued none of the scenes due
     ends Failed and raises :class:`engine.RunFailed`, whose ``summary`` is the same dict.
 
     ``workers``: LocalCluster worker processes (default: one per core; 0 runs in the
-    flow process). ``dask_address``: use a running scheduler instead.
+    flow process). ``dask_address``: use a running scheduler instead. ``verify``: hash
+    every input's bytes, even those whose size and modification time are unchanged.
     """
     run_id = engine.new_run_id()
     preflight_task(roots, catalog, config, dask_address)
-    cfg, result, scan_seconds = scan_task(roots, config)
+    cfg, result, scan_seconds = scan_task(roots, config, catalog, verify)
     plan = plan_task(result, catalog, cfg, force, retry_failed)
     summary = process_task(plan, catalog, cfg, run_id, workers, dask_address, progress)
     summary.scan_seconds = scan_seconds

@@ -111,14 +111,14 @@ def cmd_scan(args) -> int:
     return 0
 
 
-def _run(roots, catalog, config, workers, address, force, retry_failed, progress) -> dict:
+def _run(roots, catalog, config, workers, address, force, retry_failed, progress, verify=False) -> dict:
     from rockcat.workflows.preflight import preflight
 
     # refuse a missing root, catalogue folder, bad configuration or unreachable Dask
     # scheduler before any server or cluster starts
     cfg = preflight([str(r) for r in roots], str(catalog), config, address)
     if not force:
-        idle = _nothing_to_do([str(r) for r in roots], Path(catalog), cfg, retry_failed)
+        idle = _nothing_to_do([str(r) for r in roots], Path(catalog), cfg, retry_failed, verify)
         if idle is not None:
             return idle
     from rockcat.workflows.flow import reprocess
@@ -127,7 +127,7 @@ def _run(roots, catalog, config, workers, address, force, retry_failed, progress
         try:
             state = reprocess(roots=[str(r) for r in roots], catalog=str(catalog), config=config, workers=workers,
                               dask_address=address, force=force, retry_failed=retry_failed, progress=progress,
-                              return_state=True)
+                              verify=verify, return_state=True)
             break
         except RuntimeError as e:
             if "ephemeral Prefect API server" not in str(e):
@@ -151,7 +151,7 @@ def _run(roots, catalog, config, workers, address, force, retry_failed, progress
     return summary
 
 
-def _nothing_to_do(roots: list[str], catalog: Path, cfg, retry_failed: bool) -> dict | None:
+def _nothing_to_do(roots: list[str], catalog: Path, cfg, retry_failed: bool, verify: bool) -> dict | None:
     """Scan and plan as the flow would (labels and the scenes table only); return the
     summary of a run with nothing to do, or None when there is work (then the flow runs,
     with its Prefect server and Dask cluster). A no-op re-run costs its scan and plan."""
@@ -161,9 +161,10 @@ def _nothing_to_do(roots: list[str], catalog: Path, cfg, retry_failed: bool) -> 
     from rockcat.workflows import engine
 
     t0 = time.perf_counter()
-    res = scan_roots(roots, {n: s for n, s in sources().items() if n in cfg.source_names})
-    scan_s = time.perf_counter() - t0
     cat = Catalog(catalog)
+    res = scan_roots(roots, {n: s for n, s in sources().items() if n in cfg.source_names},
+                     None if verify else cat.known_hashes())
+    scan_s = time.perf_counter() - t0
     planned = engine.plan(res.scenes, res.problems, cat, cfg, False, retry_failed)
     if planned.todo or planned.problems:
         return None
@@ -198,7 +199,7 @@ def _print_summary(summary: dict) -> None:
 
 def cmd_run(args) -> int:
     summary = _run(args.roots, args.catalog, args.config, args.workers, args.dask_address, args.force,
-                   args.retry_failed, progress=not args.no_progress and sys.stderr.isatty())
+                   args.retry_failed, progress=not args.no_progress and sys.stderr.isatty(), verify=args.verify)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -389,6 +390,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--dask-address", help="use a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     s.add_argument("--force", action="store_true", help="reprocess every scene")
     s.add_argument("--retry-failed", action="store_true", help="retry scenes that failed before")
+    s.add_argument("--verify", action="store_true",
+                   help="read every input's bytes to detect changes (default: only inputs whose size or "
+                        "modification time differ from those recorded)")
     s.add_argument("--no-progress", action="store_true")
     s.add_argument("--json", action="store_true", help="print the run summary as JSON")
     s.set_defaults(func=cmd_run)

@@ -162,6 +162,7 @@ def scene_row(outcome: SceneOutcome, config: PipelineConfig, live_run_id: str | 
         "drive": s.meta.get("drive"),
         "acquired_at": parse_time(s.meta.get("acquired_at")),
         "input_hash": s.input_hash,
+        "input_stats": list(s.input_stats) or None,
         "pipeline_hash": config.pipeline_hash(pipeline, s.source),
         "pipeline": json.dumps(config.describe(pipeline, s.source), sort_keys=True, default=str),
         "status": outcome.status,

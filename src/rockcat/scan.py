@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rockcat.plugin import ScanProblem, Source
-from rockcat.scene import Scene
+from rockcat.scene import KnownHashes, Scene, known_hashes
 
 
 @dataclass
@@ -33,8 +33,20 @@ def list_files(root: Path) -> list[Path]:
     return out
 
 
-def scan_roots(roots: list[str | Path], sources: dict[str, Source]) -> ScanResult:
-    """Scan each root with each source; scene ids are unique (first root wins)."""
+def scan_roots(roots: list[str | Path], sources: dict[str, Source], known: KnownHashes | None = None) -> ScanResult:
+    """Scan each root with each source; scene ids are unique (first root wins). With
+    ``known`` (digests recorded by earlier runs: :func:`rockcat.catalog.store.Catalog.known_hashes`)
+    inputs whose size and modification time are unchanged are not read again, and every
+    scene carries its inputs' stats (``Scene.input_stats``)."""
+    known = known if known is not None else KnownHashes()
+    with known_hashes(known):
+        result = _scan(roots, sources)
+    result.scenes = [dataclasses.replace(s, input_stats=known.measured.get(
+        tuple(str(Path(s.root) / p) for p in s.paths), ())) for s in result.scenes]
+    return result
+
+
+def _scan(roots: list[str | Path], sources: dict[str, Source]) -> ScanResult:
     result = ScanResult()
     seen: set[str] = set()
     for root in roots:

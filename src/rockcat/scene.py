@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 SCENE_KINDS = ("rover", "image", "tof")
 
@@ -19,8 +22,10 @@ class Scene:
     its XYZ product). ``meta`` holds JSON-safe label metadata (product_id, mission,
     instrument, sol, site, drive, acquired_at, camera model, ...). ``input_hash`` is a
     BLAKE2b digest of every input file's bytes, so an unchanged scene is recognised
-    whatever its modification time. The record is small and picklable: it is what
-    travels to Dask workers.
+    whatever its modification time; ``input_stats`` the size (bytes) and modification
+    time (ns) of each input when it was hashed, flattened (size, mtime, size, mtime, ...;
+    empty when not measured). The record is small and picklable: it is what travels to
+    Dask workers.
     """
 
     scene_id: str
@@ -30,6 +35,7 @@ class Scene:
     paths: tuple[str, ...]
     input_hash: str
     meta: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+    input_stats: tuple[int, ...] = field(default=(), hash=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in SCENE_KINDS:
@@ -47,6 +53,7 @@ class Scene:
     def from_json(cls, text: str) -> "Scene":
         d = json.loads(text)
         d["paths"] = tuple(d["paths"])
+        d["input_stats"] = tuple(d.get("input_stats") or ())
         return cls(**d)
 
 
@@ -56,8 +63,53 @@ def safe_text(text: str) -> str:
     return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
+@dataclass
+class KnownHashes:
+    """Digests recorded by earlier runs, by the inputs' absolute paths, with the files'
+    stats when they were hashed (``recorded``); and the stats of what this scan hashed
+    (``measured``), to be recorded in turn."""
+
+    recorded: dict[tuple[str, ...], tuple[tuple[int, ...], str]] = field(default_factory=dict)
+    measured: dict[tuple[str, ...], tuple[int, ...]] = field(default_factory=dict)
+    reused: int = 0
+
+
+_KNOWN: ContextVar[KnownHashes | None] = ContextVar("rockcat_known_hashes", default=None)
+
+
+@contextmanager
+def known_hashes(known: KnownHashes) -> Iterator[KnownHashes]:
+    """Within the block, :func:`hash_files` returns a recorded digest without reading the
+    files when their sizes and modification times are those recorded with it, and notes
+    the stats of every set of files it sees."""
+    token = _KNOWN.set(known)
+    try:
+        yield known
+    finally:
+        _KNOWN.reset(token)
+
+
+def file_stats(paths: list[Path]) -> tuple[int, ...]:
+    """Return (size in bytes, modification time in ns) of each path, flattened."""
+    out: list[int] = []
+    for p in paths:
+        st = os.stat(p)
+        out += [st.st_size, st.st_mtime_ns]
+    return tuple(out)
+
+
 def hash_files(paths: list[Path], chunk: int = 1 << 20) -> str:
-    """Return a hex BLAKE2b-128 digest of the bytes of ``paths`` in order."""
+    """Return a hex BLAKE2b-128 digest of the bytes of ``paths`` in order (inside
+    :func:`known_hashes`, the recorded digest when the files' stats are unchanged)."""
+    known = _KNOWN.get()
+    if known is not None:
+        key = tuple(str(p) for p in paths)
+        stats = file_stats(paths)  # before reading: a file written meanwhile looks changed next time
+        known.measured[key] = stats
+        hit = known.recorded.get(key)
+        if hit is not None and hit[0] == stats:
+            known.reused += 1
+            return hit[1]
     h = hashlib.blake2b(digest_size=16)
     for p in paths:
         h.update(p.name.encode("utf-8", "surrogateescape"))

@@ -1,0 +1,111 @@
+"""A re-run over an unchanged archive: ``rockcat run`` against ``rockcat run --verify``.
+
+    .venv/bin/python benchmarks/noop_rerun.py [--scenes 1000] [--mb 10] [--work DIR] [--keep]
+
+Writes ``--scenes`` plain PNG pictures of about ``--mb`` MB each (one noise picture
+encoded once; each copy made unique by bytes after its IEND chunk, which readers
+ignore), catalogues them as a run would record them (one scenes record per scene,
+committed by the catalogue writer with the inputs' digests and stats as the scan
+measured them, the records compacted as every run ends; the pixels are not processed,
+which a no-op re-run never looks at),
+then times, as separate processes and in this order:
+
+* ``rockcat run`` (default: inputs whose size and modification time match the record
+  are not read);
+* ``rockcat run --verify`` (every byte read and hashed: the peer);
+
+each must report "nothing to do". Printed: scenes, GB, seconds of each, and the
+page cache state (the --verify run follows the others, so its files may be cached:
+its time is a lower bound of a cold one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def write_archive(root: Path, scenes: int, mb: float) -> int:
+    """Write the pictures; return the bytes written."""
+    import numpy as np
+    from PIL import Image
+
+    side = int((mb * 1e6 / 3) ** 0.5)
+    rng = np.random.default_rng(0)
+    first = root / "pic_00000.png"
+    root.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(rng.integers(0, 256, (side, side, 3), dtype=np.uint8)).save(first, compress_level=0)
+    data = first.read_bytes()
+    total = len(data)
+    for i in range(1, scenes):
+        (root / f"pic_{i:05d}.png").write_bytes(data + f"rockcat-benchmark-copy-{i}".encode())
+        total += len(data) + 30
+    return total
+
+
+def catalogue_as_run(root: Path, catalog: Path) -> int:
+    """Record every scene of ``root`` as ok, as a run's writer would; return the count."""
+    from rockcat.catalog.compact import compact_scenes
+    from rockcat.catalog.store import Catalog
+    from rockcat.config import load_config
+    from rockcat.plugin import sources
+    from rockcat.process import SceneOutcome
+    from rockcat.scan import scan_roots
+    from rockcat.workflows import engine
+
+    cfg = load_config(None)
+    res = scan_roots([root], {n: s for n, s in sources().items() if n in cfg.source_names})
+    run_id = engine.new_run_id()
+    cat = Catalog(catalog)
+    with cat.writer(run_id) as w:
+        for s in res.scenes:
+            engine.commit(w, SceneOutcome(s, "ok", None), cfg, None)
+        compact_scenes(cat)  # as engine.execute ends every run
+    return len(res.scenes)
+
+
+def timed_run(root: Path, catalog: Path, *extra: str) -> float:
+    exe = Path(sys.executable).with_name("rockcat")
+    t0 = time.perf_counter()
+    done = subprocess.run([str(exe), "run", str(root), "--catalog", str(catalog), "--no-progress", *extra],
+                          capture_output=True, text=True)
+    dt = time.perf_counter() - t0
+    if done.returncode != 0 or "nothing to do" not in done.stdout:
+        raise SystemExit(f"rockcat run {' '.join(extra)}: exit {done.returncode}\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
+    return dt
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=1000)
+    ap.add_argument("--mb", type=float, default=10.0)
+    ap.add_argument("--work", type=Path, default=None)
+    ap.add_argument("--keep", action="store_true")
+    a = ap.parse_args()
+    work = a.work or Path(tempfile.mkdtemp(prefix="rockcat-noop-"))
+    root, catalog = work / "archive", work / "catalog"
+    try:
+        t0 = time.perf_counter()
+        total = write_archive(root, a.scenes, a.mb)
+        t_write = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        n = catalogue_as_run(root, catalog)
+        t_cat = time.perf_counter() - t0
+        fast = timed_run(root, catalog)
+        verify = timed_run(root, catalog, "--verify")
+        print(f"| scenes | GB | write s | first scan + record s | rockcat run s | rockcat run --verify s |")
+        print(f"|---|---|---|---|---|---|")
+        print(f"| {n} | {total / 1e9:.1f} | {t_write:.1f} | {t_cat:.1f} | {fast:.2f} | {verify:.2f} |")
+    finally:
+        if not a.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,56 @@
+"""A re-scan reads only inputs whose size or modification time changed since they were
+hashed (the stats are recorded with the digest in the scenes table); ``--verify`` reads
+every byte."""
+
+import os
+
+from rockcat.catalog.query import query
+from rockcat.catalog.store import Catalog
+from rockcat.plugin import sources
+from rockcat.scan import scan_roots
+
+
+def _flip_a_byte(path, keep_mtime: bool) -> None:
+    st = os.stat(path)
+    data = bytearray(path.read_bytes())
+    data[-1] ^= 0xFF  # same size, other content
+    path.write_bytes(bytes(data))
+    if keep_mtime:
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    else:
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+
+
+def test_unchanged_inputs_are_not_read_again(tmp_path, archive_copy):
+    from rockcat.workflows.flow import reprocess
+
+    root, cat = archive_copy / "archive", tmp_path / "cat"
+    assert reprocess(roots=[str(root)], catalog=str(cat), workers=0)["ok"] == 3
+    rows = query(cat, "SELECT source_paths, input_stats FROM scenes").to_pylist()
+    assert all(len(r["input_stats"]) == 2 * len(r["source_paths"]) for r in rows)
+    known = Catalog(cat).known_hashes()
+    res = scan_roots([root], sources(), known)
+    assert known.reused == 3 and len(res.scenes) == 3
+    fresh = scan_roots([root], sources())  # reading every byte gives the same digests
+    assert {s.scene_id: s.input_hash for s in res.scenes} == {s.scene_id: s.input_hash for s in fresh.scenes}
+
+    ffl = sorted(root.rglob("*FFL*.IMG"))[0]
+    _flip_a_byte(ffl, keep_mtime=False)
+    known = Catalog(cat).known_hashes()
+    scan_roots([root], sources(), known)
+    assert known.reused == 2  # the changed one was read
+    again = reprocess(roots=[str(root)], catalog=str(cat), workers=0)
+    assert again["ok"] == 1 and again["skipped"] == 2
+    assert len(Catalog(cat).files("scenes")) == 1  # every run ends with its scenes records in one file
+    assert query(cat, "SELECT count(*) FROM scenes").column(0)[0].as_py() == 3
+
+
+def test_verify_reads_every_byte(tmp_path, archive_copy):
+    from rockcat.workflows.flow import reprocess
+
+    root, cat = archive_copy / "archive", tmp_path / "cat"
+    reprocess(roots=[str(root)], catalog=str(cat), workers=0)
+    _flip_a_byte(sorted(root.rglob("*FFL*.IMG"))[0], keep_mtime=True)  # a change the stats cannot see
+    assert reprocess(roots=[str(root)], catalog=str(cat), workers=0)["skipped"] == 3
+    verified = reprocess(roots=[str(root)], catalog=str(cat), workers=0, verify=True)
+    assert verified["ok"] + verified["failed"] == 1 and verified["skipped"] == 2
