@@ -148,3 +148,17 @@ ROCKS_SCHEMA = _schema(ROCK_COLUMNS)
 #: Schema of a ``rocks`` part file: the partition columns live in the path.
 ROCKS_FILE_SCHEMA = _schema(ROCK_COLUMNS, drop=PARTITION_COLUMNS)
 SCENES_SCHEMA = _schema(SCENE_COLUMNS)
+
+
+def columns_markdown(table: str) -> str:
+    """Return the Markdown column table of ``table`` ("rocks" or "scenes") as
+    ``docs/catalogue.md`` shows it (a test checks that it does)."""
+    cols = ROCK_COLUMNS if table == "rocks" else SCENE_COLUMNS
+    lines = [f"<details><summary>All columns of <code>{table}</code> (schema version {SCHEMA_VERSION})</summary>", "",
+             "| column | type | meaning |", "|---|---|---|"]
+    lines += [f"| `{n}` | {t} | {d.replace('|', '/')} |" for n, t, d in cols]
+    return "\n".join(lines + ["", "</details>"])
+
+
+if __name__ == "__main__":  # python -m rockcat.catalog.schema: the tables for docs/catalogue.md
+    print(columns_markdown("rocks"), columns_markdown("scenes"), sep="\n\n")
