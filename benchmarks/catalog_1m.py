@@ -4,14 +4,14 @@ counting — and a group-by query timed on this machine, with peak memory.
 
     .venv/bin/python benchmarks/catalog_1m.py [--rocks 1000000 --scenes 10000] [--keep DIR]
 
-Builds the catalogue with the real writer (one rocks part per scene, the scenes records
-compacted as every run ends them: the catalogue as a night's run leaves it; then
-`rockcat compact`),
+Builds the catalogue with the real writer (one rocks part per scene), then merges the
+scenes records and the rocks parts as every run ends (`compact_scenes`,
+`compact_rock_parts`): the catalogue as a night's run leaves it; then `rockcat compact`),
 then times, each in a fresh process (peak RSS from getrusage):
   * the size-frequency analysis (`rockcat sfd`, CSV + PNG + Golombek-Rapp fit, each
     rock and each piece of ground counted once), and the same with `--no-dedupe`,
   * `SELECT sol, count(*), median(diameter_m) FROM rocks GROUP BY sol`,
-both on the 10,000-part catalogue and, after `rockcat compact`, on the compacted one.
+both on the catalogue as the run left it and after `rockcat compact`.
 """
 
 from __future__ import annotations
@@ -84,9 +84,10 @@ def build(path: Path, rocks: int, scenes: int) -> float:
                        coverage_bands=run_bands(keys, bands, starts).tolist(),
                        area_by_range_m2=(np.bincount(band, minlength=30) * COVERAGE_CELL_M ** 2).tolist())
             w.commit(row, table, {"source_kind": "rover", "mission": "MER2"})
-        from rockcat.catalog.compact import compact_scenes
+        from rockcat.catalog.compact import compact_rock_parts, compact_scenes
 
-        compact_scenes(cat)  # as every run ends: one scenes file, the rocks' parts as they are
+        compact_scenes(cat)  # as every run ends: one scenes file,
+        compact_rock_parts(cat)  # and the per-scene rocks parts merged past MAX_ROCK_PARTS
     return time.perf_counter() - t0
 
 
@@ -112,7 +113,7 @@ def main() -> int:
         print(f"building {a.rocks} rocks over {a.scenes} scenes ...", flush=True)
         print(f"  write: {build(cat, a.rocks, a.scenes):.1f} s (one atomic part per scene)", flush=True)
     group = "SELECT sol, count(*) AS n, median(diameter_m) AS d FROM rocks GROUP BY sol ORDER BY sol"
-    for label in ("10,000 rock parts", "compacted"):
+    for label in ("as run leaves it", "compacted"):
         if label == "compacted":
             t0 = time.perf_counter()
             subprocess.run(RC + ["compact", "--catalog", str(cat)], check=True, capture_output=True)

@@ -54,3 +54,17 @@ def test_verify_reads_every_byte(tmp_path, archive_copy):
     assert reprocess(roots=[str(root)], catalog=str(cat), workers=0)["skipped"] == 3
     verified = reprocess(roots=[str(root)], catalog=str(cat), workers=0, verify=True)
     assert verified["ok"] + verified["failed"] == 1 and verified["skipped"] == 2
+
+
+def test_a_run_merges_its_rocks_parts_past_the_limit(tmp_path, small_archive, monkeypatch):
+    from rockcat.catalog import compact
+    from rockcat.workflows.flow import reprocess
+
+    once, merged = tmp_path / "once", tmp_path / "merged"
+    reprocess(roots=[str(small_archive / "archive")], catalog=str(once), workers=0)
+    monkeypatch.setattr(compact, "MAX_ROCK_PARTS", 2)
+    reprocess(roots=[str(small_archive / "archive")], catalog=str(merged), workers=0)
+    files = Catalog(merged).files("rocks")
+    assert len(Catalog(once).files("rocks")) == 3 and [f.name[:8] for f in files] == ["compact-"]
+    sql = "SELECT rock_id, diameter_m, scene_id FROM rocks ORDER BY rock_id"
+    assert query(once, sql).to_pylist() == query(merged, sql).to_pylist()

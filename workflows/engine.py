@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from rockcat.catalog.compact import compact_scenes
+from rockcat.catalog.compact import compact_rock_parts, compact_scenes
 from rockcat.catalog.store import Catalog, CatalogWriter
 from rockcat.config import PipelineConfig
 from rockcat.errors import RockcatError
@@ -200,6 +200,7 @@ def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, 
             else:
                 _run_on_dask(client, plan_.todo, config, run_id, done)
             compact_scenes(catalog)  # the next run (and every query) reads one scenes file
+            compact_rock_parts(catalog)  # ... and a few rocks files, not one per scene
     if plan_.skipped and not records:
         records = catalog.scene_records()
     for sid in plan_.skipped:
