@@ -25,3 +25,17 @@ def rocks_table(scene_id: str, run_id: str, rows: list[dict], **common) -> pa.Ta
     cols["scene_id"] = [scene_id] * len(rows)
     cols["run_id"] = [run_id] * len(rows)
     return pa.Table.from_pydict(cols, schema=ROCKS_FILE_SCHEMA)
+
+
+#: the partition of the rows above
+PART = {"source_kind": "rover", "mission": "MER2"}
+
+
+def numbered_rocks(scene_id: str, run_id: str, n: int) -> pa.Table:
+    """Return ``n`` rocks of one scene, diameters 0.1, 0.2, ... m."""
+    return rocks_table(scene_id, run_id, [{"diameter_m": 0.1 * (i + 1)} for i in range(n)])
+
+
+def ok_scene_row(scene_id: str, run_id: str, n: int, status: str = "ok") -> dict:
+    """Return a scene row with ``n`` rocks and ``status``."""
+    return scene_row(scene_id, run_id, status=status, n_rocks=n)

@@ -13,7 +13,13 @@ SHARED = REPO.parent / "shared" / "data"
 REAL_MER = SHARED / "mer"
 
 
-@pytest.fixture(scope="session", autouse=True)
+# A test that runs a flow asks for the server: ``prefect_api``, or the module's
+# ``pytestmark = SERVER`` (tests/prefect_server.py). Without it a flow run fails instead
+# of quietly starting a temporary server; ``make test-fast`` runs the tests without it.
+os.environ["PREFECT_SERVER_EPHEMERAL_ENABLED"] = "false"
+
+
+@pytest.fixture(scope="session")
 def prefect_api(tmp_path_factory):
     """One real Prefect API server on 127.0.0.1 for the whole session: every flow run
     in the tests reports to it (no temporary servers)."""

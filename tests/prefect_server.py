@@ -10,6 +10,12 @@ import time
 import urllib.request
 from pathlib import Path
 
+import pytest
+
+#: ``pytestmark = SERVER`` in a module whose tests run Prefect flows: the session's server
+#: is started for them, and ``make test-fast`` leaves them out.
+SERVER = [pytest.mark.server, pytest.mark.usefixtures("prefect_api")]
+
 
 def free_port() -> int:
     with socket.socket() as s:

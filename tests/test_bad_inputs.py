@@ -12,8 +12,9 @@ from rockcat.catalog.query import query
 from rockcat.synth.archive import synth
 from rockcat.synth.tof import render_frame
 from rockcat.synth.tof_archive import write_pcd
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 
 PCD_HEAD = "VERSION 0.7\nFIELDS {f}\nSIZE {s}\nTYPE {t}\nCOUNT {c}\nWIDTH {w}\nHEIGHT 1\nPOINTS {w}\nDATA ascii\n"
 

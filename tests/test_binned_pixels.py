@@ -1,6 +1,7 @@
 """A product binned on board (PIXEL_AVERAGING in its label) gets its pixel parameters
 scaled: lengths by 1/k, areas by 1/k^2; full-resolution frames keep the paper's."""
 
+import pytest
 import xarray as xr
 
 from rockcat.plugin import sources
@@ -20,6 +21,7 @@ def test_pixel_parameters_follow_the_binning():
     assert scaled(ClassifyParams(), xr.Dataset()).small_max_px == 800
 
 
+@pytest.mark.slow
 def test_the_source_reads_the_binning_from_the_label(tmp_path):
     for size, k in ((1024, 1), (256, 4)):
         out = tmp_path / str(size)

@@ -4,21 +4,12 @@ import os
 
 import pytest
 
-from catalog_rows import rocks_table, scene_row
+from catalog_rows import PART
+from catalog_rows import numbered_rocks as _rocks
+from catalog_rows import ok_scene_row as _scene_row
 from rockcat.catalog.store import Catalog
 from rockcat.catalog.query import query
 from rockcat.errors import CatalogLockedError
-
-
-def _rocks(scene_id, run_id, n):
-    return rocks_table(scene_id, run_id, [{"diameter_m": 0.1 * (i + 1)} for i in range(n)])
-
-
-def _scene_row(scene_id, run_id, n, status="ok"):
-    return scene_row(scene_id, run_id, status=status, n_rocks=n)
-
-
-PART = {"source_kind": "rover", "mission": "MER2"}
 
 
 def test_commit_then_replace(tmp_path):

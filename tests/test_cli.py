@@ -5,6 +5,9 @@ import sys
 
 from rockcat.cli import main
 from rockcat.plugin import PIPELINES
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 RC = [sys.executable, "-m", "rockcat.cli"]
 

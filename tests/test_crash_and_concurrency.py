@@ -10,8 +10,9 @@ import pytest
 
 from rockcat.catalog.query import query
 from rockcat.synth.archive import synth
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 RC = [sys.executable, "-m", "rockcat.cli"]
 VOLATILE = ("run_id", "processed_at")
 

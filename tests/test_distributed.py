@@ -4,8 +4,9 @@ gives a catalogue row-for-row equal to the in-process run."""
 import pytest
 
 from dask_cluster import DaskCluster
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 VOLATILE = {"run_id", "processed_at"}
 
 

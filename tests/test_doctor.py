@@ -5,6 +5,9 @@ import sys
 from pathlib import Path
 
 from prefect_server import free_port
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def _doctor(*args):

@@ -8,6 +8,9 @@ from PIL import Image
 
 from rockcat.evaluate_labels import score_picture
 from rockcat.labels import read_labels
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def test_binary_ai4mars_and_marsscapes_labels_read(tmp_path):

@@ -3,7 +3,8 @@
 import numpy as np
 
 from rockcat.plugins.rover import merge, planefit
-from test_planefit_merge import PAPER, _scene
+from boxes_scene import PAPER
+from boxes_scene import boxes_scene as _scene
 
 
 def _with_image(state, rock_step: float, seed: int = 0):

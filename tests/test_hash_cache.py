@@ -8,6 +8,9 @@ from rockcat.catalog.query import query
 from rockcat.catalog.store import Catalog
 from rockcat.plugin import sources
 from rockcat.scan import scan_roots
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def _flip_a_byte(path, keep_mtime: bool) -> None:

@@ -1,7 +1,8 @@
 """Merge keeps compact protrusions and drops low sheets: a rock stands a fair part of its width."""
 
 from rockcat.plugins.rover import merge, planefit
-from test_planefit_merge import PAPER, _scene
+from boxes_scene import PAPER
+from boxes_scene import boxes_scene as _scene
 
 
 def _n_rocks(box) -> int:

@@ -8,6 +8,8 @@ import pytest
 from rockcat.plugins.sources import mer
 from rockcat.scan import list_files
 
+pytestmark = pytest.mark.slow  # runs whole synthetic scenes or frames
+
 
 def test_real_navcam_products_scan_as_image_only(real_mer):
     scenes = list(mer.scan(real_mer, list_files(real_mer)))

@@ -18,6 +18,7 @@ def _scene(root):
     return next(iter(tof.scan(root, list_files(root))))
 
 
+@pytest.mark.slow
 def test_viewpoint_pose_is_undone(tmp_path):
     frame = render_frame(3)
     q = np.array([0.9, 0.1, -0.3, 0.2])
@@ -37,6 +38,7 @@ def test_viewpoint_pose_is_undone(tmp_path):
         assert inter / len(set(pa) | set(pb)) > 0.95
 
 
+@pytest.mark.slow
 def test_a_bad_viewpoint_names_the_file(tmp_path):
     frame = render_frame(3)
     path = tmp_path / "site" / "20260101T000000Z" / "f.pcd"

@@ -10,6 +10,8 @@ import pytest
 from rockcat.plugins.sources import mer
 from rockcat.scan import list_files
 
+pytestmark = pytest.mark.slow  # builds a synthetic archive first
+
 
 def _detached(ffl, d, stype: str, bits: int, dtype: str | None):
     """Write ``ffl``'s image as a detached product (.LBL + .DAT) whose samples are

@@ -7,6 +7,9 @@ import sys
 import pytest
 
 from rockcat import plugin
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def _distribution(site, name: str, entry_points: str, modules: dict[str, str]) -> None:

@@ -8,6 +8,9 @@ import pytest
 from rockcat.config import resolve
 from rockcat.errors import ConfigError
 from rockcat.plugin import stages
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def test_code_in_an_archive_is_never_run(tmp_path, small_archive, monkeypatch):

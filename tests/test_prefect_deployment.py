@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -3,7 +3,9 @@
 import pytest
 
 from rockcat.catalog.query import QueryRefused, query
-from test_catalog_store import PART, _rocks, _scene_row
+from catalog_rows import PART
+from catalog_rows import numbered_rocks as _rocks
+from catalog_rows import ok_scene_row as _scene_row
 
 from rockcat.catalog.store import Catalog
 

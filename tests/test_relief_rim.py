@@ -5,7 +5,8 @@ pixels, leaves the footprint's edge above the ground)."""
 import numpy as np
 
 from rockcat.plugins.rover import merge, planefit
-from test_planefit_merge import PAPER, _scene
+from boxes_scene import PAPER
+from boxes_scene import boxes_scene as _scene
 
 
 def _dome_scene(height: float = 0.06, radius_px: int = 30):

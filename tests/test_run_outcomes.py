@@ -9,8 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from prefect_server import free_port
+from prefect_server import SERVER, free_port
 from rockcat.catalog.query import query
+
+pytestmark = SERVER
 
 
 def _truncate(path: Path) -> None:
@@ -147,6 +149,7 @@ def test_a_temporary_prefect_server_that_cannot_start_is_one_line_and_exit_3(tmp
     import os
 
     env = {k: v for k, v in os.environ.items() if k != "PREFECT_API_URL"}
+    env["PREFECT_SERVER_EPHEMERAL_ENABLED"] = "true"  # what a user has (the tests turn it off)
     env["PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS"] = "0"  # as if the machine were too busy
     env["PREFECT_HOME"] = str(tmp_path / "prefect-home")
     exe = Path(sys.executable).with_name("rockcat")
@@ -179,6 +182,7 @@ def test_a_run_on_a_temporary_prefect_server_prints_no_traceback(tmp_path, small
     import os
 
     env = {k: v for k, v in os.environ.items() if k != "PREFECT_API_URL"}
+    env["PREFECT_SERVER_EPHEMERAL_ENABLED"] = "true"  # what a user has (the tests turn it off)
     env["PREFECT_HOME"] = str(tmp_path / "prefect-home")
     exe = Path(sys.executable).with_name("rockcat")
     done = subprocess.run([str(exe), "run", str(small_archive / "archive"), "--catalog", str(tmp_path / "cat"),

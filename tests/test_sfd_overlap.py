@@ -12,6 +12,9 @@ from rockcat.catalog.query import query
 from rockcat.catalog.sfd import from_catalog
 from rockcat.catalog.unique import duplicate_of, union_area
 from rockcat.workflows.flow import reprocess
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def _rock(rid, scene, x, y, d, rng, site=5, frame="SITE_FRAME", mission="MER2"):

@@ -15,6 +15,9 @@ from rockcat.catalog.store import Catalog
 from rockcat.cli import main
 from rockcat.config import resolve
 from rockcat.errors import RockcatError
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 SITE = {"mission": "MER2", "site": 7, "site_frame": "SITE_FRAME"}
 PART = {"source_kind": "rover", "mission": "MER2"}

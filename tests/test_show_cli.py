@@ -9,8 +9,9 @@ from rockcat.catalog.query import query
 from rockcat.cli import main
 from rockcat.synth.tof_archive import write_tof
 from rockcat.workflows.flow import reprocess
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 
 
 def _coloured(png) -> int:

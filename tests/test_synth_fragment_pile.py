@@ -7,6 +7,8 @@ import pytest
 
 from rockcat.synth.tof_fragments import render_fragment_frame
 
+pytestmark = pytest.mark.slow  # runs whole synthetic scenes or frames
+
 
 @pytest.fixture(scope="module")
 def frames():

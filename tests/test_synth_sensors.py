@@ -1,5 +1,6 @@
 """Robustness sets: the synthetic archive with another stereo noise or another TOF sensor."""
 
+import pytest
 import json
 
 import numpy as np
@@ -7,6 +8,8 @@ import numpy as np
 from rockcat.plugins.sources.tof import read_pcd_header
 from rockcat.synth.rover import render
 from rockcat.synth.tof import render_frame
+
+pytestmark = pytest.mark.slow  # runs whole synthetic scenes or frames
 
 
 def test_stereo_noise_scales_the_range_error():

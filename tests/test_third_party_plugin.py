@@ -6,6 +6,9 @@ import json
 import pytest
 
 from rockcat.plugin import stages
+from prefect_server import SERVER
+
+pytestmark = SERVER
 
 
 def test_third_party_stage_is_discovered():

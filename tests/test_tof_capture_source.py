@@ -1,5 +1,6 @@
 """The ``tof-capture`` source: a capture directory of repeated frames is one scene."""
 
+import pytest
 import json
 
 import numpy as np
@@ -61,6 +62,7 @@ def test_flicker_pixels_need_half_the_frames():
     assert (w, h) == (2, 2) and np.isfinite(m[1]).all() and np.isnan(m[2]).all()
 
 
+@pytest.mark.slow
 def test_a_merged_capture_runs_the_pipeline(tmp_path):
     root, _, info = _capture(tmp_path)
     cfg = resolve({"sources": {"enabled": ["tof-capture"]}})

@@ -4,6 +4,7 @@ test on loses no boulder found without it (synthetic frame 606024, seed 606's 25
 a 0.50 m nearly flush boulder touching a mound had grown to IoU 0.49 once the mound
 was no longer a boulder of its own)."""
 
+import pytest
 import json
 
 from rockcat.config import resolve
@@ -19,6 +20,7 @@ def _found(state, truth) -> set[int]:
     return {i for i, hit in found_by_iou(state, truth).items() if hit}
 
 
+@pytest.mark.slow
 def test_a_boulder_beside_a_rejected_mound_keeps_its_footprint(tmp_path):
     write_tof(tmp_path, 606024)
     (scene,) = tof.scan(tmp_path / "archive", list_files(tmp_path / "archive"))

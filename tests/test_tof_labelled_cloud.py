@@ -8,11 +8,12 @@ import pytest
 from rockcat.catalog.query import query
 from rockcat.synth.tof_archive import write_tof
 from rockcat.workflows.flow import reprocess
+from prefect_server import SERVER
 
 FIELDS = [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("label", "<i4"), ("raw_index", "<i4"),
           ("red", "u1"), ("green", "u1"), ("blue", "u1")]
 
-pytestmark = pytest.mark.slow  # processes an archive through the workflow
+pytestmark = [pytest.mark.slow, *SERVER]  # processes an archive through the workflow
 
 
 def _vertices(path):

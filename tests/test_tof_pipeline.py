@@ -11,6 +11,8 @@ from rockcat.process import run_pipeline
 from rockcat.scan import list_files
 from rockcat.synth.tof_archive import write_tof
 
+pytestmark = pytest.mark.slow  # runs whole synthetic scenes or frames
+
 
 def _iou(a, b):
     a, b = set(a), set(b)

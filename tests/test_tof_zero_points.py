@@ -12,6 +12,8 @@ from rockcat.process import run_pipeline
 from rockcat.scan import list_files
 from rockcat.synth.tof_archive import write_pcd
 
+pytestmark = pytest.mark.slow  # runs whole synthetic scenes or frames
+
 
 @pytest.fixture(scope="module")
 def frame():

@@ -10,8 +10,9 @@ import pytest
 
 from dask_cluster import DaskCluster
 from rockcat.catalog.query import query
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 
 
 @pytest.fixture(scope="module")

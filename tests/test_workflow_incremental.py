@@ -6,8 +6,9 @@ import pytest
 
 from rockcat.catalog.query import query
 from rockcat.workflows.flow import reprocess
+from prefect_server import SERVER
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, *SERVER]
 
 
 def _files(cat):

@@ -79,6 +79,7 @@ def _rewrite_in_site_frame(archive, offset: bytes, quat: bytes):
         f.write(np.moveaxis(site, -1, 0).tobytes())
 
 
+@pytest.mark.slow
 def test_a_site_frame_xyz_product_gives_the_same_rocks(small_archive, tmp_path):
     a = tmp_path / "rover"
     b = tmp_path / "site"
