@@ -28,8 +28,6 @@ import numpy as np
 if TYPE_CHECKING:  # the size-frequency analysis reads areas without the pipeline's imports
     import xarray as xr
 
-    from rockcat.config import PipelineConfig
-
 #: Cell of the site-frame coverage grid (m): fine enough for the overlap of frames
 #: that cover hundreds of square metres each, coarse enough to store a few thousand
 #: cells per scene.
@@ -112,22 +110,21 @@ def union_cells(starts: np.ndarray, lengths: np.ndarray) -> int:
     return int(np.clip(e - np.maximum(s, before), 0, None).sum())
 
 
-def _ground_points(state: xr.Dataset, config: PipelineConfig) -> tuple[np.ndarray, np.ndarray, int] | None:
+def _ground_points(state: xr.Dataset) -> tuple[np.ndarray, np.ndarray, int] | None:
     """Return the valid XYZ points (n, 3; m, the state's frame) within the accepted
     range of the camera centre (the frame's origin without a camera model, as for the
     rocks' ``range_m``), their range bands (``RANGE_BAND_M`` wide, int8) and the number
     of bands; ``None`` for a scene without an XYZ image."""
     if "xyz" not in state or state["xyz"].dims[0] != "y":
         return None
-    max_range = 30.0
-    for rs in config.pipelines.get("rover", ()):
-        if hasattr(rs.params, "max_range_m"):
-            max_range = rs.params.max_range_m
-    n_bands = max(int(np.ceil(max_range / RANGE_BAND_M)), 1)
     pts = state["xyz"].values.reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)].astype(np.float64)
     c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
     r = np.linalg.norm(pts - c, axis=1)
+    # the range within which the merge stage accepted rocks (its ``accepted_range_m``
+    # attribute); a merge plugin that states none accepted all of it
+    max_range = float(state.attrs.get("accepted_range_m", r.max() if r.size else 0.0))
+    n_bands = max(int(np.ceil(max_range / RANGE_BAND_M)), 1)
     near = r <= max_range
     band = np.minimum(r[near] // RANGE_BAND_M, n_bands - 1).astype(np.int8)
     return pts[near], band, n_bands
@@ -150,7 +147,7 @@ class GroundCoverage:
     cell_bands: np.ndarray | None = None  # range band of each cell's nearest point (int8)
 
 
-def ground_coverage(state: xr.Dataset, config: PipelineConfig) -> GroundCoverage:
+def ground_coverage(state: xr.Dataset) -> GroundCoverage:
     """Return the scene's ground coverage, from one pass over its ground points:
 
     * the area covered by valid XYZ within the accepted range: the occupied
@@ -160,7 +157,7 @@ def ground_coverage(state: xr.Dataset, config: PipelineConfig) -> GroundCoverage
     * the sorted keys (``cell_keys``) of the ``COVERAGE_CELL_M`` cells of the site
       frame's horizontal (x, y) plane holding those points (None without XYZ or without
       a relation to a site frame), with their range bands."""
-    got = _ground_points(state, config)
+    got = _ground_points(state)
     if got is None:
         return GroundCoverage(float(state.attrs["imaged_area_m2"]) if "imaged_area_m2" in state.attrs else None)
     pts, band, n_bands = got

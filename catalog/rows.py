@@ -51,6 +51,13 @@ def _fill_site(cols: dict[str, list], attrs, n: int) -> None:
     cols["site_frame"] = [attrs.get("site_frame") if good else None for good in ok]
 
 
+def is_image_only(state, scene) -> bool:
+    """Return whether ``scene`` ran without 3-D data: a rover or image scene without an
+    XYZ product (TOF frames are 3-D by nature). The one definition of the rocks' and the
+    scenes' ``image_only`` column."""
+    return scene.kind != "tof" and "xyz" not in state
+
+
 def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str) -> pa.Table:
     """Return the rocks of ``state`` as a table with the catalogue's file schema.
 
@@ -66,7 +73,7 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
     extra_vars = {k: v for k, v in per_rock.items() if k not in names}
     now = datetime.now(timezone.utc)
     meta = scene.meta
-    image_only = ("xyz" not in state) if scene.kind != "tof" else False
+    image_only = is_image_only(state, scene)
     cols: dict[str, list] = {}
     for fld in ROCKS_FILE_SCHEMA:
         name = fld.name

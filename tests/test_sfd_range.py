@@ -13,7 +13,6 @@ from rockcat.catalog.coverage import banded_cells, cell_runs, ground_coverage, r
 from rockcat.catalog.sfd import from_catalog
 from rockcat.catalog.store import Catalog
 from rockcat.cli import main
-from rockcat.config import resolve
 from rockcat.errors import RockcatError
 from prefect_server import SERVER
 
@@ -97,8 +96,8 @@ def test_a_scenes_area_is_split_by_range_from_its_camera():
     xyz = np.stack([gx, gy, np.full_like(gx, 1.5)], axis=-1).astype(np.float32)
     state = xr.Dataset({"xyz": (("y", "x", "xyz"), xyz)},
                        attrs={"camera": json.dumps({"c": [0.0, 0.0, 0.0]}), "to_site": json.dumps(np.eye(4).tolist()),
-                              "site_frame": "SITE_FRAME"})
-    cov = ground_coverage(state, resolve({}))
+                              "site_frame": "SITE_FRAME", "accepted_range_m": 30.0})  # as the merge stage says
+    cov = ground_coverage(state)
     assert cov.area_by_range_m2.size == 30 and cov.area_by_range_m2.sum() == pytest.approx(cov.area_m2)
     for i in range(2, 11):  # band i: ground between the circles where range = i and i + 1
         r0, r1 = np.sqrt(max(i ** 2 - 1.5 ** 2, 0)), np.sqrt((i + 1) ** 2 - 1.5 ** 2)
@@ -114,7 +113,7 @@ def test_a_scenes_area_is_split_by_range_from_its_camera():
     assert inside == pytest.approx(np.pi * r * r + np.pi * r * 0.25, rel=0.02)
     # without a camera model, ranges are from the frame's origin, as the rocks' range_m are
     no_camera = xr.Dataset({"xyz": state["xyz"]}, attrs={k: v for k, v in state.attrs.items() if k != "camera"})
-    bare = ground_coverage(no_camera, resolve({}))
+    bare = ground_coverage(no_camera)
     assert np.array_equal(bare.area_by_range_m2, cov.area_by_range_m2) and np.array_equal(bare.cell_bands, cov.cell_bands)
 
 

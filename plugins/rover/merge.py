@@ -440,7 +440,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         relief_m=(("rock",), np.asarray(reliefs, float), {"units": "m"}),
         range_m=(("rock",), np.asarray(ranges, float), {"units": "m"}),
         plane=(("rock", "abc"), np.asarray(planes, float).reshape(-1, 3)),
-    )
+    ).assign_attrs(accepted_range_m=float(p.max_range_m))  # the ground the catalogue covers (coverage.py)
 
 
 def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.ndarray, source: np.ndarray,

@@ -20,13 +20,15 @@ errors of matched rocks.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+
 from pathlib import Path
 
 import numpy as np
 from skimage.draw import polygon as fill_polygon
 
 from rockcat.errors import RockcatError
+from rockcat.evaluate_tof import evaluate_tof
+from rockcat.tally import Tally
 
 SIZE_BINS = (0.10, 0.20, 0.40, 0.80, np.inf)
 MIN_HEIGHT_M = 0.05  # Di et al.'s own cut: candidates with less height difference are dropped
@@ -34,31 +36,6 @@ TALL = "rocks >= 0.05 m tall"
 MIN_SEEN_PX = 50  # Di et al.'s minimum region: a rock seen by fewer pixels is no mean-shift region of its own
 SEEN = "rocks seen by >= 50 px"
 BORDER = "rocks cut by the image border"
-
-
-@dataclass
-class Tally:
-    tp: int = 0
-    fp: int = 0
-    fn: int = 0
-    width_err: list[float] = field(default_factory=list)
-    height_err: list[float] = field(default_factory=list)
-
-    def add(self, other: "Tally") -> None:
-        self.tp += other.tp
-        self.fp += other.fp
-        self.fn += other.fn
-        self.width_err += other.width_err
-        self.height_err += other.height_err
-
-    def report(self) -> dict:
-        p = self.tp / (self.tp + self.fp) if self.tp + self.fp else None
-        r = self.tp / (self.tp + self.fn) if self.tp + self.fn else None
-        f1 = 2 * p * r / (p + r) if p and r else (0.0 if p is not None and r is not None else None)
-        med = lambda v: float(np.median(v)) if v else None  # noqa: E731
-        return {"tp": self.tp, "fp": self.fp, "fn": self.fn, "precision": p, "recall": r, "f1": f1,
-                "median_width_rel_err": med(self.width_err), "median_height_rel_err": med(self.height_err),
-                "matched": len(self.width_err)}
 
 
 def _bin(w: float) -> str:
@@ -193,8 +170,6 @@ def evaluate(catalog: str | Path, truth: str | Path, min_width_m: float = 0.10, 
                 scene_t.add(fp)
         report["scenes"].append({"scene_id": sid, "mode": mode, "steep": bool(t.get("steep")), **scene_t.report()})
     if tof_files:
-        from rockcat.evaluate_tof import evaluate_tof
-
         report["tof"] = evaluate_tof(tof_files, by_scene, scenes)
     report["rover"] = {k: v.report() for k, v in sorted(tallies.items())}
     report["domain"] = {"min_width_m": min_width_m, "max_range_m": max_range_m, "min_iou": 0.5}

@@ -26,6 +26,8 @@ import json
 
 import numpy as np
 
+from rockcat.tally import Tally
+
 ANY_SIZE = "all detections, any size"
 NO_MOUNDS = "all, dirt mounds not counted"
 CLEAR = "clear view (none of the hard cases)"
@@ -38,8 +40,6 @@ def _iou(a: set[int], b: set[int]) -> float:
 def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: float = 0.3,
                  min_visible_points: int = 20, far_m: float = 4.0) -> dict:
     """Return per-subset tallies and the median principal-dimension error."""
-    from rockcat.evaluate import Tally
-
     tallies: dict[str, Tally] = {}
     far = f"far (> {far_m:g} m)"
     dim_err: list[float] = []

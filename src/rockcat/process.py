@@ -85,7 +85,7 @@ def run_pipeline(scene: Scene, config: PipelineConfig) -> tuple[xr.Dataset, dict
 
 def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: int = 2) -> SceneOutcome:
     """Process one scene; never raises for a bad scene (the outcome records the error)."""
-    from rockcat.catalog.rows import rocks_table
+    from rockcat.catalog.rows import is_image_only, rocks_table
 
     t_start = time.perf_counter()
     for attempt in range(retries + 1):
@@ -101,9 +101,8 @@ def process_scene(scene: Scene, config: PipelineConfig, run_id: str, retries: in
                 from rockcat.catalog.ply import labelled_ply
 
                 artifacts["cloud.ply"] = labelled_ply(state)
-            image_only = "xyz" not in state if scene.kind != "tof" else None
-            return SceneOutcome(scene, "ok", table, timings=timings, image_only=image_only,
-                                site_frame=state.attrs.get("site_frame"), coverage=ground_coverage(state, config),
+            return SceneOutcome(scene, "ok", table, timings=timings, image_only=is_image_only(state, scene),
+                                site_frame=state.attrs.get("site_frame"), coverage=ground_coverage(state),
                                 notes=notes_of(state), artifacts=artifacts)
         except TRANSIENT:
             if attempt < retries:
