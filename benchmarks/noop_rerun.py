@@ -53,13 +53,12 @@ def catalogue_as_run(root: Path, catalog: Path) -> int:
     from rockcat.catalog.compact import compact_scenes
     from rockcat.catalog.store import Catalog
     from rockcat.config import load_config
-    from rockcat.plugin import sources
     from rockcat.process import SceneOutcome
     from rockcat.scan import scan_roots
     from rockcat.workflows import engine
 
     cfg = load_config(None)
-    res = scan_roots([root], {n: s for n, s in sources().items() if n in cfg.source_names})
+    res = scan_roots([root], cfg.enabled_sources())
     run_id = engine.new_run_id()
     cat = Catalog(catalog)
     with cat.writer(run_id) as w:

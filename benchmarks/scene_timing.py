@@ -23,7 +23,6 @@ def main() -> int:
     ap.add_argument("--tof", type=int, default=8)
     a = ap.parse_args()
     from rockcat.config import load_config
-    from rockcat.plugin import sources
     from rockcat.process import run_pipeline
     from rockcat.scan import scan_roots
     from rockcat.synth.archive import synth
@@ -31,7 +30,7 @@ def main() -> int:
     out = Path(tempfile.mkdtemp())
     synth(out, rover=a.rover + 1, tof=a.tof + 1, seed=11)
     cfg = load_config(None)
-    enabled = {n: s for n, s in sources().items() if n in cfg.source_names}
+    enabled = cfg.enabled_sources()
     scenes = sorted(scan_roots([out / "archive"], enabled).scenes, key=lambda s: s.scene_id)
     for kind, target in (("rover", 4.0), ("tof", 1.0)):
         group = [s for s in scenes if s.kind == kind]

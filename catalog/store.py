@@ -46,6 +46,7 @@ from rockcat.catalog.schema import (
     SCHEMA_VERSION,
 )
 from rockcat.errors import CatalogLockedError, RockcatError
+from rockcat.scene import file_stats
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 REPLACES_KEY = b"rockcat_replaces"
@@ -83,12 +84,6 @@ def _write_atomic(table: pa.Table, dest: Path, metadata: dict[bytes, bytes] | No
         os.fsync(dirfd)
     finally:
         os.close(dirfd)
-
-
-def _stat_key(path: Path) -> tuple[int, int]:
-    """Return (size, modification time in ns) of ``path``: what tells a rewritten file."""
-    st = path.stat()
-    return st.st_size, st.st_mtime_ns
 
 
 @dataclass
@@ -134,7 +129,7 @@ class Catalog:
         files = self.files("scenes")
         if not files:
             return SCENES_SCHEMA.empty_table()
-        key = tuple((str(f), *_stat_key(f)) for f in files)
+        key = (tuple(map(str, files)), file_stats(files))  # a rewritten file has other stats
         if self._scenes_memo is not None and self._scenes_memo[0] == key:
             return self._scenes_memo[1]
         t = pads.dataset([str(f) for f in files], schema=SCENES_SCHEMA, format="parquet").to_table()

@@ -71,3 +71,14 @@ def test_a_run_merges_its_rocks_parts_past_the_limit(tmp_path, small_archive, mo
     assert len(Catalog(once).files("rocks")) == 3 and [f.name[:8] for f in files] == ["compact-"]
     sql = "SELECT rock_id, diameter_m, scene_id FROM rocks ORDER BY rock_id"
     assert query(once, sql).to_pylist() == query(merged, sql).to_pylist()
+
+
+def test_a_second_scan_in_one_process_does_not_read_new_inputs_again(archive_copy):
+    from rockcat.scene import KnownHashes
+
+    root = archive_copy / "archive"
+    first, second = KnownHashes(), KnownHashes()  # nothing recorded: a new archive
+    a = scan_roots([root], sources(), first)
+    b = scan_roots([root], sources(), second)
+    assert first.reused == 0 and second.reused == 3  # rockcat run plans, then its flow scans
+    assert [s.input_hash for s in a.scenes] == [s.input_hash for s in b.scenes]

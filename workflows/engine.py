@@ -183,7 +183,7 @@ def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, 
     and commit each as it finishes. Returns the run's summary."""
     summary = RunSummary(run_id)
     t0 = time.perf_counter()
-    records = catalog.scene_records() if (plan_.todo or plan_.problems) else {}
+    records = catalog.scene_records()  # nothing is created where no catalogue is
     if plan_.todo or plan_.problems:
         with catalog.writer(run_id) as writer:
             for ps, p in plan_.problems:
@@ -201,8 +201,6 @@ def execute(plan_: Plan, catalog: Catalog, config: PipelineConfig, run_id: str, 
                 _run_on_dask(client, plan_.todo, config, run_id, done)
             compact_scenes(catalog)  # the next run (and every query) reads one scenes file
             compact_rock_parts(catalog)  # ... and a few rocks files, not one per scene
-    if plan_.skipped and not records:
-        records = catalog.scene_records()
     for sid in plan_.skipped:
         summary.skipped += 1
         kind = records.get(sid, {}).get("source_kind") or "unknown"

@@ -26,7 +26,6 @@ from prefect.states import Completed, Failed
 
 from rockcat.catalog.store import Catalog
 from rockcat.config import load_config
-from rockcat.plugin import sources
 from rockcat.scan import scan_roots
 from rockcat.workflows import engine
 from rockcat.workflows.cluster import dask_client
@@ -46,9 +45,8 @@ def scan_task(roots: list[str], config_path: str | None, catalog: str, verify: b
     size or modification time differ from what the catalogue recorded; every byte with
     ``verify``)."""
     config = load_config(config_path)
-    enabled = {n: s for n, s in sources().items() if n in config.source_names}
     t0 = time.perf_counter()
-    result = scan_roots(roots, enabled, None if verify else Catalog(Path(catalog)).known_hashes())
+    result = scan_roots(roots, config.enabled_sources(), None if verify else Catalog(Path(catalog)).known_hashes())
     return config, result, time.perf_counter() - t0
 
 

@@ -95,12 +95,11 @@ def cmd_plugins(args) -> int:
 
 def cmd_scan(args) -> int:
     from rockcat.config import load_config
-    from rockcat.plugin import sources
     from rockcat.scan import scan_roots
 
     cfg = load_config(args.config)
     t0 = time.perf_counter()
-    res = scan_roots(args.roots, {n: s for n, s in sources().items() if n in cfg.source_names})
+    res = scan_roots(args.roots, cfg.enabled_sources())
     dt = time.perf_counter() - t0
     _table(f"{len(res.scenes)} scenes in {dt:.2f} s", ["scene", "kind", "source", "sol", "inputs"],
            [[s.scene_id, s.kind, s.source, s.meta.get("sol", ""), ", ".join(s.paths)] for s in res.scenes[: args.limit]])
@@ -117,8 +116,8 @@ def _run(roots, catalog, config, workers, address, force, retry_failed, progress
     # refuse a missing root, catalogue folder, bad configuration or unreachable Dask
     # scheduler before any server or cluster starts
     cfg = preflight([str(r) for r in roots], str(catalog), config, address)
-    if not force:
-        idle = _nothing_to_do([str(r) for r in roots], Path(catalog), cfg, retry_failed, verify)
+    if not force and not verify:  # --verify reads every byte once, in the flow
+        idle = _nothing_to_do([str(r) for r in roots], Path(catalog), cfg, retry_failed)
         if idle is not None:
             return idle
     from rockcat.workflows.flow import reprocess
@@ -151,19 +150,17 @@ def _run(roots, catalog, config, workers, address, force, retry_failed, progress
     return summary
 
 
-def _nothing_to_do(roots: list[str], catalog: Path, cfg, retry_failed: bool, verify: bool) -> dict | None:
+def _nothing_to_do(roots: list[str], catalog: Path, cfg, retry_failed: bool) -> dict | None:
     """Scan and plan as the flow would (labels and the scenes table only); return the
     summary of a run with nothing to do, or None when there is work (then the flow runs,
     with its Prefect server and Dask cluster). A no-op re-run costs its scan and plan."""
     from rockcat.catalog.store import Catalog
-    from rockcat.plugin import sources
     from rockcat.scan import scan_roots
     from rockcat.workflows import engine
 
     t0 = time.perf_counter()
     cat = Catalog(catalog)
-    res = scan_roots(roots, {n: s for n, s in sources().items() if n in cfg.source_names},
-                     None if verify else cat.known_hashes())
+    res = scan_roots(roots, cfg.enabled_sources(), cat.known_hashes())
     scan_s = time.perf_counter() - t0
     planned = engine.plan(res.scenes, res.problems, cat, cfg, False, retry_failed)
     if planned.todo or planned.problems:

@@ -92,6 +92,10 @@ class PipelineConfig:
         text = json.dumps(self.describe(pipeline, source), sort_keys=True, default=str)
         return hashlib.blake2b(text.encode(), digest_size=8).hexdigest()
 
+    def enabled_sources(self) -> dict[str, Any]:
+        """Return the installed source plugins this configuration enables, by name."""
+        return {n: s for n, s in sources().items() if n in self.source_names}
+
     def to_json(self) -> str:
         return json.dumps({p: self.describe(p) for p in self.pipelines}, sort_keys=True, default=str)
 

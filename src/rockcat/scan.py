@@ -36,9 +36,10 @@ def list_files(root: Path) -> list[Path]:
 def scan_roots(roots: list[str | Path], sources: dict[str, Source], known: KnownHashes | None = None) -> ScanResult:
     """Scan each root with each source; scene ids are unique (first root wins). With
     ``known`` (digests recorded by earlier runs: :func:`rockcat.catalog.store.Catalog.known_hashes`)
-    inputs whose size and modification time are unchanged are not read again, and every
-    scene carries its inputs' stats (``Scene.input_stats``)."""
-    known = known if known is not None else KnownHashes()
+    inputs whose size and modification time are unchanged are not read again (nor those
+    this process hashed before); without it every byte is read. Every scene carries its
+    inputs' stats (``Scene.input_stats``)."""
+    known = known if known is not None else KnownHashes(reuse=False)
     with known_hashes(known):
         result = _scan(roots, sources)
     result.scenes = [dataclasses.replace(s, input_stats=known.measured.get(

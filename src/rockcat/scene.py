@@ -67,14 +67,19 @@ def safe_text(text: str) -> str:
 class KnownHashes:
     """Digests recorded by earlier runs, by the inputs' absolute paths, with the files'
     stats when they were hashed (``recorded``); and the stats of what this scan hashed
-    (``measured``), to be recorded in turn."""
+    (``measured``), to be recorded in turn. With ``reuse`` false every byte is read."""
 
     recorded: dict[tuple[str, ...], tuple[tuple[int, ...], str]] = field(default_factory=dict)
     measured: dict[tuple[str, ...], tuple[int, ...]] = field(default_factory=dict)
     reused: int = 0
+    reuse: bool = True
 
 
 _KNOWN: ContextVar[KnownHashes | None] = ContextVar("rockcat_known_hashes", default=None)
+#: digests this process computed, by the same key and with the stats they were computed
+#: at: a second scan in the process (``rockcat run`` plans before its flow scans) does not
+#: read new inputs again
+_COMPUTED: dict[tuple[str, ...], tuple[tuple[int, ...], str]] = {}
 
 
 @contextmanager
@@ -106,10 +111,17 @@ def hash_files(paths: list[Path], chunk: int = 1 << 20) -> str:
         key = tuple(str(p) for p in paths)
         stats = file_stats(paths)  # before reading: a file written meanwhile looks changed next time
         known.measured[key] = stats
-        hit = known.recorded.get(key)
-        if hit is not None and hit[0] == stats:
-            known.reused += 1
-            return hit[1]
+        for hit in (known.recorded.get(key), _COMPUTED.get(key)) if known.reuse else ():
+            if hit is not None and hit[0] == stats:
+                known.reused += 1
+                return hit[1]
+    digest = _digest(paths, chunk)
+    if known is not None:
+        _COMPUTED[key] = (stats, digest)
+    return digest
+
+
+def _digest(paths: list[Path], chunk: int) -> str:
     h = hashlib.blake2b(digest_size=16)
     for p in paths:
         h.update(p.name.encode("utf-8", "surrogateescape"))
