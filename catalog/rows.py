@@ -51,6 +51,21 @@ def _fill_site(cols: dict[str, list], attrs, n: int) -> None:
     cols["site_frame"] = [attrs.get("site_frame") if good else None for good in ok]
 
 
+def _fill_quality(cols: dict[str, list], attrs) -> None:
+    """Fill ``pixel_scale_m`` and ``quality`` (``rockcat.catalog.quality``) from the
+    rocks' ranges, widths and footprints and the state's camera model, when it has one."""
+    from rockcat.catalog import quality
+
+    focal = quality.focal_px(attrs)
+    if focal is None or not cols["rock_id"]:
+        return
+    num = lambda name: np.array([np.nan if v is None else v for v in cols[name]], float)  # noqa: E731
+    flags, scale = quality.check(num("range_m"), num("width_m"), num("bbox_col_max") - num("bbox_col_min") + 1,
+                                 num("bbox_row_max") - num("bbox_row_min") + 1, focal)
+    cols["quality"] = flags
+    cols["pixel_scale_m"] = [float(v) if np.isfinite(v) else None for v in scale]
+
+
 def is_image_only(state, scene) -> bool:
     """Return whether ``scene`` ran without 3-D data: a rover or image scene without an
     XYZ product (TOF frames are 3-D by nature). The one definition of the rocks' and the
@@ -113,6 +128,8 @@ def rocks_table(state: xr.Dataset, scene: Scene, pipeline_hash: str, run_id: str
         else:
             cols[name] = [None] * n
     _fill_site(cols, state.attrs, n)
+    if not image_only and scene.kind != "tof":
+        _fill_quality(cols, state.attrs)
     arrays = []
     for fld in ROCKS_FILE_SCHEMA:
         vals = cols[fld.name]

@@ -21,6 +21,9 @@ Version history (evolve only by adding nullable columns, and bump the version):
   infrastructure's (the next run retries the latter by itself).
 * 7 — ``scenes`` gains ``input_stats``: the inputs' sizes and modification times when
   they were hashed, so that a re-scan of unchanged files does not read them again.
+* 8 — ``rocks`` gains ``pixel_scale_m`` and ``quality``: the metres a pixel spans at the
+  rock's range, and whether the metric size agrees with the pixel footprint there
+  (``rockcat.catalog.quality``); size-frequency work leaves flagged rocks out.
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the
@@ -34,7 +37,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = 7
+SCHEMA_VERSION = 8
 PARTITION_COLUMNS = ("source_kind", "mission")
 
 _f32_list = pa.list_(pa.float32())
@@ -91,6 +94,8 @@ ROCK_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("ellipse_theta_deg", pa.float64(), "semi-major axis angle from the column axis toward rows (deg)"),
     ("feature_size_m", pa.float64(), "TOF: feature size the boulder was found at (m)"),
     ("score", pa.float64(), "TOF: mean oversize score of the boulder's points"),
+    ("pixel_scale_m", pa.float64(), "rover: metres one pixel spans at the rock's range (range / focal length, m)"),
+    ("quality", pa.string(), "rover: ok, or the physical-sense checks the measurements fail (size_vs_footprint: the metric width contradicts the footprint's pixels at the range; footprint_too_thin: under 2 px across), joined by commas; null where nothing is checked (image-only, TOF). SFDs leave flagged rocks out"),
     ("extra", pa.string(), "JSON object of plugin-defined per-rock values not in the schema"),
     ("pipeline_hash", pa.string(), "hash of the pipeline's plugins, versions and parameters"),
     ("run_id", pa.string(), "the run that wrote the row"),

@@ -10,7 +10,15 @@ as ``rockcat.catalog.unique`` describes):
 
 The model F_k(D) = k exp(-q(k) D) with q(k) = 1.79 + 0.152 / k is fitted for the rock
 abundance k by least squares on log F over the diameters in [d_min, d_max] (the range
-where the catalogue is complete), by a golden-section search over log k.
+where the catalogue is complete), by a golden-section search over log k. The model's cumulative number follows from it:
+rocks of diameter x cover n(x) pi x^2 / 4 dx = -dF, so N_k(D) = int_D^inf 4 k q
+exp(-q x) / (pi x^2) dx (``model_number``).
+
+Counts are Poisson: N(D) carries sqrt(count) / A, F(D) about F / sqrt(count). The fit
+starts, unless told otherwise, at the completeness limit (``completeness_m``): the
+smallest diameter spanning ``COMPLETE_PX`` pixels at the range within which 95 % of the
+imaged ground lies, and at least ``FIT_FLOOR_M``. Rocks the physical-sense check flagged
+(``rockcat.catalog.quality``) are left out unless asked for.
 """
 
 from __future__ import annotations
@@ -49,6 +57,31 @@ def model_fraction(d: np.ndarray, k: float) -> np.ndarray:
     return k * np.exp(-q_of_k(k) * np.asarray(d, float))
 
 
+#: the abundances of the Golombek-Rapp family drawn for reference (Golombek et al. 2003)
+MODEL_FAMILY_K = (0.02, 0.05, 0.1, 0.2, 0.3)
+#: a rock this many pixels across is reliably segmented (its footprint exceeds the
+#: 50-px minimum mean-shift region of Di et al. even seen obliquely)
+COMPLETE_PX = 10
+#: the fit never starts below this diameter (m): the model is fitted to rocks, not cobbles
+FIT_FLOOR_M = 0.1
+
+
+def model_number(d: np.ndarray, k: float) -> np.ndarray:
+    """Return N_k(D), the model's cumulative number of rocks >= D per m^2 (D > 0, m),
+    integrated numerically from the fractional-area model."""
+    q = q_of_k(k)
+    grid = np.geomspace(1e-4, 60.0 / q, 4000)  # exp(-60) is nothing
+    dens = 4 * k * q * np.exp(-q * grid) / (np.pi * grid**2)
+    tail = np.concatenate([np.cumsum(((dens[1:] + dens[:-1]) / 2 * np.diff(grid))[::-1])[::-1], [0.0]])
+    return np.exp(np.interp(np.log(np.asarray(d, float)), np.log(grid), np.log(tail + 1e-300)))
+
+
+def completeness_m(ifov_rad: float, range_95_m: float, pixels: int = COMPLETE_PX) -> float:
+    """Return the smallest diameter (m) that spans ``pixels`` pixels of angular size
+    ``ifov_rad`` at ``range_95_m``."""
+    return float(pixels * ifov_rad * range_95_m)
+
+
 @dataclass
 class SFD:
     """A size-frequency distribution and its model fit."""
@@ -60,6 +93,7 @@ class SFD:
     k: float | None
     d_min: float
     d_max: float
+    completeness_m: float | None = None  # smallest diameter reliably detected over the area (m)
 
     def curve(self, points: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return (D, N(>=D) per m^2, F(>=D)) at ``points`` log-spaced diameters between
@@ -74,32 +108,45 @@ class SFD:
         f = np.where(idx > 0, self.cum_fractional_area[np.maximum(idx - 1, 0)], 0.0)
         return grid, n, f
 
-    def write_csv(self, path: Path, points: int = 200) -> Path:
-        """Write ``table``'s columns as CSV (header line, one row per diameter) to
-        ``path`` and return it; without pandas, whose import would double the start-up
-        of ``rockcat sfd``."""
+    def columns(self, points: int = 200) -> dict[str, np.ndarray]:
+        """Return the figure's numbers at ``points`` log-spaced diameters, by column:
+        diameter (m), rocks >= D, N(D) per m^2 and its Poisson error, F(D) and its
+        error, the fitted model's N and F, and N and F of every ``MODEL_FAMILY_K``."""
         d, n, f = self.curve(points)
-        model = model_fraction(d, self.k) if self.k else np.full(d.shape, np.nan)
-        np.savetxt(path, np.column_stack([d, n, f, model]), delimiter=",", fmt="%.17g", comments="",
-                   header="diameter_m,cum_number_per_m2,cum_fractional_area,model_fractional_area")
+        count = np.rint(n * self.area_m2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f_err = np.where(count > 0, f / np.sqrt(count), 0.0)
+        none = np.full(d.shape, np.nan)
+        cols = {"diameter_m": d, "count": count, "cum_number_per_m2": n,
+                "cum_number_err_per_m2": np.sqrt(count) / self.area_m2,
+                "cum_fractional_area": f, "cum_fractional_area_err": f_err,
+                "model_cum_number_per_m2": model_number(d, self.k) if self.k and d.size else none,
+                "model_fractional_area": model_fraction(d, self.k) if self.k else none}
+        for k in MODEL_FAMILY_K:
+            cols[f"k{k:g}_cum_number_per_m2"] = model_number(d, k) if d.size else none
+            cols[f"k{k:g}_fractional_area"] = model_fraction(d, k)
+        return cols
+
+    def write_csv(self, path: Path, points: int = 200) -> Path:
+        """Write ``columns`` as CSV (header line, one row per diameter) to ``path`` and
+        return it; without pandas, whose import would double the start-up of
+        ``rockcat sfd``."""
+        cols = self.columns(points)
+        np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", fmt="%.17g", comments="",
+                   header=",".join(cols))
         return path
 
     def table(self, points: int = 200):
-        """Return a pandas DataFrame at log-spaced diameters: diameter, cumulative number
-        per m^2, cumulative fractional area, and the fitted model's fraction."""
+        """Return ``columns`` as a pandas DataFrame."""
         import pandas as pd
 
-        d, n, f = self.curve(points)
-        return pd.DataFrame({
-            "diameter_m": d,
-            "cum_number_per_m2": n,
-            "cum_fractional_area": f,
-            "model_fractional_area": model_fraction(d, self.k) if self.k else np.nan,
-        })
+        return pd.DataFrame(self.columns(points))
 
 
-def compute(diameters: np.ndarray, area_m2: float, d_min: float = 0.1, d_max: float | None = None) -> SFD:
-    """Return the SFD of ``diameters`` (m) over ``area_m2`` and the fitted k."""
+def compute(diameters: np.ndarray, area_m2: float, d_min: float = FIT_FLOOR_M, d_max: float | None = None,
+            completeness: float | None = None) -> SFD:
+    """Return the SFD of ``diameters`` (m) over ``area_m2`` and k fitted over
+    [``d_min``, ``d_max``] m (``d_max`` default: the largest rock)."""
     d = np.sort(np.asarray(diameters, float)[np.isfinite(diameters) & (np.asarray(diameters) > 0)])[::-1]
     if area_m2 <= 0:
         raise ValueError("imaged area must be positive")
@@ -116,7 +163,7 @@ def compute(diameters: np.ndarray, area_m2: float, d_min: float = 0.1, d_max: fl
             return float(np.sum((y - (np.log(kk) - q_of_k(kk) * x)) ** 2))
 
         k = float(np.exp(golden_min(cost, np.log(1e-4), np.log(0.9))))
-    return SFD(d, float(area_m2), n, frac, k, d_min, d_max)
+    return SFD(d, float(area_m2), n, frac, k, d_min, d_max, completeness)
 
 
 @dataclass
@@ -128,12 +175,14 @@ class CatalogSFD(SFD):
     area_filtered: bool = False  # the condition selected the scenes of the area too
     range_window_m: tuple[float, float | None] | None = None  # [min, max) range from the camera, when limited
     no_range_bands: int = 0  # scenes left out of a range window: catalogued without area by range
+    flagged: int = 0  # rocks left out because the physical-sense check flagged them
+    where: str | None = None  # the SQL condition the rocks (and maybe the area) were selected by
 
 
-def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0.1,
+def from_catalog(catalog: str | Path, where: str | None = None, d_min: float | None = None,
                  d_max: float | None = None, dedupe: bool = True,
                  match: "MatchParams | None" = None, min_range_m: float = 0.0,
-                 max_range_m: float | None = None) -> CatalogSFD:
+                 max_range_m: float | None = None, all_rocks: bool = False) -> CatalogSFD:
     """Compute the SFD of the catalogue's rocks (optionally filtered by a SQL condition
     on ``rocks``) over the imaged area of the ok scenes that have one; only those
     scenes' rocks count (a TOF boulder, an image-only rock have no area to be over).
@@ -146,12 +195,15 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
     ``range_m`` in [min, max) over the ground imaged at those ranges; scenes catalogued
     without area by range (before schema 4) are then left out (``no_range_bands``).
     With ``dedupe`` (the default) a rock seen in several scenes of one site counts once
-    and overlapping ground once (``rockcat.catalog.unique``)."""
+    and overlapping ground once (``rockcat.catalog.unique``). Rocks whose ``quality``
+    flags a contradiction are left out (``flagged`` counts them) unless ``all_rocks``.
+    The fit runs from ``d_min`` (default: the completeness limit, at least
+    ``FIT_FLOOR_M``) to ``d_max`` (default: the largest rock)."""
     from rockcat.catalog.coverage import RANGE_BAND_M, scene_areas
     from rockcat.errors import RockcatError
 
     window = _Window.of(min_range_m, max_range_m, RANGE_BAND_M)
-    rocks, scenes, filtered, unbanded = _read(catalog, where, dedupe, window)
+    rocks, scenes, filtered, unbanded, flagged = _read(catalog, where, dedupe, window, all_rocks)
     by_range = scenes.column("area_by_range_m2").to_pylist() if window.bands else None
     summed = float(scene_areas(_floats(scenes.column("imaged_area_m2")), by_range, window.bands).sum())
     if not summed:
@@ -171,10 +223,39 @@ def from_catalog(catalog: str | Path, where: str | None = None, d_min: float = 0
         dups = int((owner >= 0).sum())
         d = d[owner < 0]
         area = union_area(scenes.to_pandas(), window.bands)
-    base = compute(d, area, d_min, d_max)
+    complete = _completeness(rocks, scenes, window)
+    if d_min is None:
+        d_min = max(FIT_FLOOR_M, complete or 0.0)
+    base = compute(d, area, d_min, d_max, complete)
     return CatalogSFD(**vars(base), duplicates=dups, summed_area_m2=summed, area_filtered=filtered,
                       range_window_m=(float(min_range_m), max_range_m) if window.bands else None,
-                      no_range_bands=unbanded)
+                      no_range_bands=unbanded, flagged=flagged, where=where)
+
+
+def _completeness(rocks, scenes, window: "_Window") -> float | None:
+    """Return the completeness limit (m) of an SFD's rocks and area scenes (Arrow
+    tables): ``COMPLETE_PX`` pixels of the rocks' median angular pixel size at the range
+    within which 95 % of the imaged ground lies (from the scenes' area by range; the
+    rocks' 95th-percentile range where no scene has it). None without pixel scales."""
+    scale, rng = _floats(rocks.column("pixel_scale_m")), _floats(rocks.column("range_m"))
+    ok = np.isfinite(scale) & np.isfinite(rng) & (rng > 0)
+    if not ok.any():
+        return None
+    ifov = float(np.median(scale[ok] / rng[ok]))
+    bands = [b for b in scenes.column("area_by_range_m2").to_pylist() if b]
+    if bands:
+        total = np.zeros(max(len(b) for b in bands))
+        for b in bands:
+            total[: len(b)] += np.nan_to_num(np.asarray(b, float))
+        if window.bands:
+            total[: window.bands[0]] = 0.0
+            total[window.bands[1]:] = 0.0
+        if total.sum() > 0:
+            from rockcat.catalog.coverage import RANGE_BAND_M
+
+            band = int(np.searchsorted(np.cumsum(total) / total.sum(), 0.95))
+            return completeness_m(ifov, (band + 1) * RANGE_BAND_M)
+    return completeness_m(ifov, float(np.percentile(rng[ok], 95)))
 
 
 def window_text(lo: float, hi: float | None) -> str:
@@ -211,22 +292,24 @@ class _Window:
         return f" AND range_m >= {float(self.lo)!r}" + (f" AND range_m < {float(self.hi)!r}" if self.hi is not None else "")
 
 
-def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window):
+def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window, all_rocks: bool):
     """Return the rocks and area scenes (Arrow tables) an SFD needs, whether the
-    condition selected the area's scenes too, and how many scenes a range window left
-    out for want of area by range."""
+    condition selected the area's scenes too, how many scenes a range window left out
+    for want of area by range, and how many rocks the quality check left out."""
     import duckdb
 
     from rockcat.catalog.query import connect, expression
     from rockcat.errors import RockcatError
 
-    cover = ["coverage_cell_m", "coverage_starts", "coverage_lengths"] if dedupe else []
-    if window.bands:
-        cover += ["area_by_range_m2"] + (["coverage_bands"] if dedupe else [])
+    cover = ["area_by_range_m2"] + (["coverage_cell_m", "coverage_starts", "coverage_lengths"] if dedupe else [])
+    if window.bands and dedupe:
+        cover += ["coverage_bands"]
     ok = "status = 'ok' AND imaged_area_m2 IS NOT NULL"
     area_cols = ", ".join(["scene_id", "mission", "site", "site_frame", "imaged_area_m2"] + cover)
-    cols = "diameter_m, scene_id, mission, site, site_frame, site_x_m, site_y_m, range_m" if dedupe else "diameter_m"
+    cols = "diameter_m, range_m, pixel_scale_m" + (", scene_id, mission, site, site_frame, site_x_m, site_y_m"
+                                                   if dedupe else "")
     rock_cond = "diameter_m IS NOT NULL" + window.rock_condition()
+    good = "quality IS NULL OR quality = 'ok'"
     cond = expression(where) if where else None
     con = connect(catalog)
     try:
@@ -249,7 +332,9 @@ def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window)
         try:
             if cond is not None:
                 rel = rel.filter(cond)
-            rocks = rel.filter("scene_id IN (SELECT scene_id FROM _area)").project(cols).to_arrow_table()
+            rel = rel.filter("scene_id IN (SELECT scene_id FROM _area)")
+            flagged = 0 if all_rocks else int(rel.filter(f"NOT ({good})").aggregate("count(*)").fetchall()[0][0])
+            rocks = (rel if all_rocks else rel.filter(good)).project(cols).to_arrow_table()
         except duckdb.Error as e:
             raise RockcatError(f"{catalog}: the condition {where!r} does not apply to rocks: "
                                f"{' '.join(str(e).split())}") from None
@@ -261,7 +346,7 @@ def _read(catalog: str | Path, where: str | None, dedupe: bool, window: _Window)
             unbanded = int(rest.aggregate("count(*)").fetchall()[0][0])
     finally:
         con.close()
-    return rocks, scenes, filtered, unbanded
+    return rocks, scenes, filtered, unbanded, flagged
 
 
 def _floats(column) -> np.ndarray:
@@ -292,36 +377,3 @@ def _codes(rocks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     (m, _), (s, ns), (f, nf) = code("mission"), code("site"), code("site_frame")
     usable = (s > 0) & (f > 0)
     return (m * ns + s) * nf + f, code("scene_id")[0], usable
-
-
-def plot(sfd: SFD, out: Path) -> Path:
-    """Write the log-log plot (cumulative number per m^2, cumulative fractional area
-    with the fitted model) as PNG."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.ticker import FuncFormatter, NullFormatter
-
-    fig = Figure(figsize=(11, 4.5), dpi=100)
-    FigureCanvasAgg(fig)
-    a1, a2 = fig.subplots(1, 2)
-    d, n, f = sfd.curve(400)
-    a1.loglog(d, n, ".-", ms=3)
-    a1.set_xlabel("diameter D (m)")
-    a1.set_ylabel("cumulative number >= D per m\u00b2")
-    a2.loglog(d, f, ".-", ms=3, label="catalogue")
-    if sfd.k:
-        dd = np.linspace(max(sfd.d_min, 1e-3), max(sfd.diameters_m.max(), sfd.d_min * 2), 200)
-        a2.loglog(dd, model_fraction(dd, sfd.k), "-", label=f"Golombek-Rapp k = {sfd.k:.3f}")
-    a2.axvline(sfd.d_min, color="0.7", ls=":")
-    a2.set_xlabel("diameter D (m)")
-    a2.set_ylabel("cumulative fractional area >= D")
-    a2.legend()
-    for ax in (a1, a2):  # plain tick labels: the default 10^x ones are mathtext, 1 s of drawing
-        for axis in (ax.xaxis, ax.yaxis):
-            axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-            axis.set_minor_formatter(NullFormatter())
-    fig.suptitle(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m\u00b2")
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.9, wspace=0.28)  # tight_layout: +0.5 s
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    return out

@@ -46,3 +46,40 @@ def test_curve_at_log_spaced_diameters_matches_the_exact_counts():
         sel = d >= g
         assert nn == pytest.approx(sel.sum() / 100.0)
         assert ff == pytest.approx((np.pi * d[sel] ** 2 / 4).sum() / 100.0)
+
+
+def test_the_model_number_is_the_fractional_area_model_counted_in_rocks():
+    from rockcat.catalog.sfd import model_number
+
+    k = 0.1
+    d = sample_golombek(k, area=20000.0, d_min=0.1, d_max=5.0, seed=3)
+    for dd in (0.15, 0.3, 0.6):  # the sample's count >= D agrees with N_k(D) (minus rocks over 5 m: none)
+        expect = (model_number(dd, k) - model_number(5.0, k)) * 20000.0
+        assert abs((d >= dd).sum() - expect) < 4 * np.sqrt(expect)
+    x = np.geomspace(0.05, 2.0, 1000)  # -dN/dD * pi D^2 / 4 == -dF/dD
+    dn = -np.gradient(model_number(x, k), x)[1:-1]
+    df = -np.gradient(model_fraction(x, k), x)[1:-1]
+    assert np.allclose(dn * np.pi * x[1:-1] ** 2 / 4, df, rtol=0.01)
+
+
+def test_csv_holds_the_figure_numbers_errors_and_the_model_family(tmp_path):
+    import csv
+
+    from rockcat.catalog.sfd import MODEL_FAMILY_K
+    from rockcat.catalog.sfd_plot import caption, plot
+
+    d = sample_golombek(0.05, area=2000.0, d_min=0.1, d_max=3.0, seed=4)
+    sfd = compute(d, 2000.0, d_min=0.2, completeness=0.15)
+    rows = list(csv.DictReader(open(sfd.write_csv(tmp_path / "s.csv", points=30))))
+    assert len(rows) == 30
+    for k in MODEL_FAMILY_K:
+        assert f"k{k:g}_cum_number_per_m2" in rows[0] and f"k{k:g}_fractional_area" in rows[0]
+    r = rows[0]
+    count = float(r["count"])
+    assert float(r["cum_number_per_m2"]) == pytest.approx(count / 2000.0)
+    assert float(r["cum_number_err_per_m2"]) == pytest.approx(np.sqrt(count) / 2000.0)
+    assert float(r["cum_fractional_area_err"]) == pytest.approx(float(r["cum_fractional_area"]) / np.sqrt(count))
+    text = caption(sfd)
+    assert f"{d.size} rocks over 2,000.0 m" in text and "fitted over 0.2-" in text and "complete above ~0.15 m" in text
+    png = plot(sfd, tmp_path / "s.png")
+    assert png.stat().st_size > 20_000

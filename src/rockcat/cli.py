@@ -316,17 +316,24 @@ def cmd_eval(args) -> int:
 
 
 def cmd_sfd(args) -> int:
-    from rockcat.catalog.sfd import from_catalog, plot, window_text
+    from rockcat.catalog.sfd import from_catalog, window_text
+    from rockcat.catalog.sfd_plot import plot
 
     sfd = from_catalog(args.catalog, args.where, args.d_min, args.d_max, dedupe=not args.no_dedupe,
-                       min_range_m=args.min_range, max_range_m=args.max_range)
+                       min_range_m=args.min_range, max_range_m=args.max_range, all_rocks=args.all_rocks)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     sfd.write_csv(out.with_suffix(".csv"))
     plot(sfd, out.with_suffix(".png"))
     k = f"{sfd.k:.4f}" if sfd.k else "n/a (fewer than 5 rocks in range)"
     print(f"{sfd.diameters_m.size} rocks over {sfd.area_m2:.1f} m^2; Golombek-Rapp k = {k} "
-          f"(fit over {sfd.d_min:g}-{sfd.d_max:g} m) -> {out.with_suffix('.csv')}, {out.with_suffix('.png')}")
+          f"(fit over {sfd.d_min:.3g}-{sfd.d_max:.3g} m) -> {out.with_suffix('.csv')}, {out.with_suffix('.png')}")
+    if sfd.completeness_m:
+        print(f"completeness limit ~{sfd.completeness_m:.3g} m: rocks this wide span 10 px at the range holding "
+              "95 % of the imaged ground")
+    if sfd.flagged:
+        print(f"{sfd.flagged} rocks left out: their measurements fail the physical-sense check (column quality; "
+              "--all-rocks keeps them)")
     if sfd.range_window_m:
         print(f"range window {window_text(*sfd.range_window_m)} from the camera: rocks and imaged area both"
               + (f"; {sfd.no_range_bands} scenes left out, catalogued without area by range "
@@ -454,11 +461,14 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("sfd", help="size-frequency distribution and Golombek-Rapp fit (CSV + PNG)")
     s.add_argument("--catalog", default=DEFAULT_CATALOG)
     s.add_argument("--where", help="SQL condition on rocks, e.g. \"sol BETWEEN 1900 AND 1910\"")
-    s.add_argument("--d-min", type=float, default=0.1, help="smallest diameter of the fit (m)")
+    s.add_argument("--d-min", type=float,
+                   help="smallest diameter of the fit (m; default: the completeness limit, at least 0.1 m)")
     s.add_argument("--d-max", type=float, help="largest diameter of the fit (m)")
     s.add_argument("--out", default="sfd", help="output prefix (writes PREFIX.csv and PREFIX.png)")
     s.add_argument("--no-dedupe", action="store_true",
                    help="count every observation and sum the scenes' areas, overlaps included")
+    s.add_argument("--all-rocks", action="store_true",
+                   help="keep the rocks the physical-sense check flagged (column quality)")
     s.add_argument("--min-range", type=float, default=0.0, metavar="M",
                    help="only rocks and ground at least M m from the camera (whole metres)")
     s.add_argument("--max-range", type=float, metavar="M",
