@@ -23,6 +23,7 @@ demo: setup
 	$(BIN)/rockcat demo
 
 test: setup
+	@bash deploy/install-chromium.sh
 	@$(BIN)/python -m pytest; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests: failing"; exit 1; fi; exit $$rc
 

@@ -41,11 +41,19 @@ def _load_scene(catalog: Path, scene_id: str):
 
 
 def show_scene(catalog: str | Path, scene_id: str, out: Path, masks: bool = False) -> Path:
-    """Draw ``scene_id`` with its rocks to ``out`` (PNG); return the path.
+    """Draw ``scene_id`` of ``catalog`` with its rocks to ``out`` (PNG); return the path
+    (see ``draw_scene``)."""
+    scene, rocks = _load_scene(Path(catalog), scene_id)
+    return draw_scene(scene, rocks, out, masks)
+
+
+def draw_scene(scene, rocks, out: Path, masks: bool = False) -> Path:
+    """Draw ``scene`` (a ``rockcat.scene.Scene``, its inputs read from its root) with
+    ``rocks`` (its catalogued rows, a pandas DataFrame) to ``out`` (PNG); return the path.
 
     Rover/image scenes: outlines (green small, orange large), fitted ellipses (cyan)
     and their major/minor axes. With ``masks`` the pipeline is re-run to tint the sky
-    blue and shadows purple.
+    blue and shadows purple. TOF frames: ``show_tof``.
     """
     import matplotlib
 
@@ -55,8 +63,7 @@ def show_scene(catalog: str | Path, scene_id: str, out: Path, masks: bool = Fals
 
     from rockcat.plugin import sources
 
-    catalog = Path(catalog)
-    scene, rocks = _load_scene(catalog, scene_id)
+    scene_id = scene.scene_id
     if scene.kind == "tof":
         from rockcat.catalog.show_tof import show_tof
 

@@ -267,6 +267,8 @@ def cmd_demo(args) -> int:
         path = show_scene(catalog, sid, pics / f"{sid.replace(':', '_').replace('/', '_')}.png")
         con.print(f"picture: {path}")
     con.print(f"catalogue: {catalog}  (try: rockcat query --catalog {catalog} \"SELECT * FROM rocks LIMIT 5\")")
+    index = _report(catalog, out / "report", args.workers, None, progress=sys.stderr.isatty())
+    con.print(f"report: {index.resolve()}  (open it in a browser; it works offline)")
     return summary["exit_code"]
 
 
@@ -297,6 +299,27 @@ def cmd_show(args) -> int:
 
     out = args.out or f"{args.scene_id.replace(':', '_').replace('/', '_')}.png"
     print(show_scene(args.catalog, args.scene_id, Path(out), masks=args.masks))
+    return 0
+
+
+def _report(catalog, out, workers=None, address=None, progress=False) -> Path:
+    """Write the report of ``catalog`` to ``out``, print what was done; return index.html."""
+    from rockcat.catalog.report import write_report
+
+    r = write_report(catalog, out, workers, address, progress)
+    _line(f"report of {r.scenes} scenes: {r.scene_pages_written} scene pages written, {r.scene_pages_unchanged} "
+          f"unchanged, {r.pictures} pictures, {r.sfd_pages_written} size-frequency pages, in {r.seconds:.1f} s")
+    for sid, why in list(r.picture_errors.items())[:10]:
+        _line(f"no picture for {sid}: {why}", style="yellow")
+    if len(r.picture_errors) > 10:
+        _line(f"... {len(r.picture_errors) - 10} more scenes without a picture")
+    return r.index
+
+
+def cmd_report(args) -> int:
+    index = _report(args.catalog, args.out, args.workers, args.dask_address,
+                    progress=not args.no_progress and sys.stderr.isatty())
+    print(index.resolve())
     return 0
 
 
@@ -489,6 +512,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--dask-address", help="Dask scheduler to check, e.g. tcp://10.0.0.5:8786")
     s.add_argument("--no-server", action="store_true", help="do not try starting a temporary Prefect server")
     s.set_defaults(func=cmd_doctor)
+
+    s = sub.add_parser("report", help="write a static web site of the catalogue (offline; incremental)",
+                       description="Write (or bring up to date) a static site of the catalogue: an overview, the "
+                                   "scene list with a filter, a page per scene with its picture and rocks, "
+                                   "size-frequency pages per site, the TOF captures and the failures. It works "
+                                   "from the file system, offline. Re-running it rewrites only the pages of "
+                                   "scenes whose records changed; pictures are drawn on Dask.")
+    s.add_argument("--catalog", default=DEFAULT_CATALOG)
+    s.add_argument("--out", default="rockcat-report", help="the site's folder (index.html goes there)")
+    s.add_argument("--workers", type=int, help="local Dask worker processes for the pictures (default: one per "
+                                               "core; 0: in process)")
+    s.add_argument("--dask-address", help="use a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("show", help="draw a scene's rocks, ellipses and axes to a PNG")
     s.add_argument("scene_id")
