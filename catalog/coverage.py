@@ -18,12 +18,13 @@ cells.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from rockcat import state_attrs
 
 if TYPE_CHECKING:  # the size-frequency analysis reads areas without the pipeline's imports
     import xarray as xr
@@ -119,7 +120,7 @@ def _ground_points(state: xr.Dataset) -> tuple[np.ndarray, np.ndarray, int] | No
         return None
     pts = state["xyz"].values.reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)].astype(np.float64)
-    c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+    c = state_attrs.camera_centre(state)
     r = np.linalg.norm(pts - c, axis=1)
     # the range within which the merge stage accepted rocks (its ``accepted_range_m``
     # attribute); a merge plugin that states none accepted all of it
@@ -133,7 +134,7 @@ def _ground_points(state: xr.Dataset) -> tuple[np.ndarray, np.ndarray, int] | No
 def to_site_matrix(attrs) -> np.ndarray | None:
     """Return the state's ``to_site`` (4 x 4: its frame into the fixed frame named by
     ``site_frame``), or None when the source gave none."""
-    return np.asarray(json.loads(attrs["to_site"]), float) if "to_site" in attrs else None
+    return state_attrs.to_site(attrs)
 
 
 @dataclass(frozen=True)

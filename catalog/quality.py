@@ -17,10 +17,11 @@ keeps them).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import numpy as np
+
+from rockcat import state_attrs
 
 OK = "ok"
 
@@ -40,11 +41,8 @@ def pixel_scale(range_m: np.ndarray, focal_px: float) -> np.ndarray:
 
 def focal_px(attrs) -> float | None:
     """Return the horizontal focal length (px) of the state's camera model, or None."""
-    from rockcat.camera import CAHV
-
-    if "camera" not in attrs:
-        return None
-    return CAHV.from_dict(json.loads(attrs["camera"])).pointing()["hs"]
+    model = state_attrs.camera(attrs)
+    return model.pointing()["hs"] if model is not None else None
 
 
 def check(range_m, width_m, width_px, height_px, focal: float,

@@ -1,29 +1,7 @@
 """The catalogue's versioned Arrow schemas: ``rocks`` and ``scenes``.
 
-Version history (evolve only by adding nullable columns, and bump the version):
-
-* 1 — first release.
-* 2 — ``site_x_m``, ``site_y_m``, ``site_z_m`` and ``site_frame``: the centroid in the
-  site's fixed frame, so that rocks seen from several rover positions (or several TOF
-  sensor poses) share one map.
-* 3 — ``scenes`` gains ``instrument``, ``site``, ``drive``, ``acquired_at`` (so that a
-  scene-level condition selects scenes as it selects rocks), ``site_frame``,
-  ``coverage_cell_m``, ``coverage_starts`` and ``coverage_lengths`` (the ground the
-  scene covers in the site frame, for counting overlapping frames once).
-* 4 — ``scenes`` gains ``notes`` (what the pipeline inferred about the input: a unit
-  guessed, the TOF intensity rule swapped for other sensor units), and
-  ``area_by_range_m2`` and ``coverage_bands`` (the imaged area and the coverage cells
-  by 1 m band of range from the camera, for a size-frequency analysis within a range).
-* 5 — ``rocks`` gains ``at_image_border``: the footprint touches the border of the
-  image (rover) or of the frame (TOF), so the rock continues out of view and its
-  sizes are those of its visible part.
-* 6 — ``scenes`` gains ``failure_kind``: whether a failure was the input's fault or the
-  infrastructure's (the next run retries the latter by itself).
-* 7 — ``scenes`` gains ``input_stats``: the inputs' sizes and modification times when
-  they were hashed, so that a re-scan of unchanged files does not read them again.
-* 8 — ``rocks`` gains ``pixel_scale_m`` and ``quality``: the metres a pixel spans at the
-  rock's range, and whether the metric size agrees with the pixel footprint there
-  (``rockcat.catalog.quality``); size-frequency work leaves flagged rocks out.
+Evolve only by adding nullable columns, and bump ``SCHEMA_VERSION``; what each version
+added is listed in ``docs/catalogue.md`` (*Schema versions*).
 
 ``rocks`` is hive-partitioned by ``source_kind`` and ``mission``: those two columns
 live in the directory names (``rocks/source_kind=rover/mission=MER2/``), not in the

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
+
+from rockcat import state_attrs
 
 from rockcat.plugins.tof.axes import CONVENTIONS, forward_axis
 
@@ -72,5 +73,5 @@ def show_tof(scene, rocks, out: Path) -> Path:
     for k, r in enumerate(rocks.itertuples(), start=1):
         organized[np.asarray(r.point_indices, int)] = k
     labels = organized[state["raw_index"].values]
-    up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else None
+    up = state_attrs.up(state)
     return render_cloud(state["xyz"].values, labels, out, f"{scene.scene_id}: {len(rocks)} boulders", up)

@@ -2,7 +2,6 @@
 error naming the file and the cause; the run finishes; other scenes are unaffected."""
 
 import os
-import shutil
 
 import numpy as np
 import pytest

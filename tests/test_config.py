@@ -2,7 +2,7 @@
 
 import pytest
 
-from rockcat.config import DEFAULT_PLUGINS, load_config, resolve
+from rockcat.config import load_config, resolve
 from rockcat.errors import ConfigError
 
 
@@ -57,12 +57,14 @@ def test_bad_toml_file_names_the_file(tmp_path):
         load_config(f)
 
 
-def test_every_default_rover_plugin_is_installed():
-    from rockcat.plugin import stages
+def test_every_slot_defaults_to_the_plugin_rockcat_installs_for_it():
+    from rockcat.plugin import PIPELINES, builtin_defaults, stages
 
-    for slot, name in DEFAULT_PLUGINS.items():
-        if slot.startswith("rover/"):
-            assert stages()[name].slot == slot
+    defaults = builtin_defaults()
+    assert set(defaults) == {f"{p}/{s}" for p, slots in PIPELINES.items() for s in slots}
+    for slot, name in defaults.items():
+        assert stages()[name].slot == slot
+    assert defaults["rover/shape"] == "di-shape"  # the third-party edge-shape never becomes a default
 
 
 def test_a_new_source_version_reprocesses_that_sources_scenes(monkeypatch):

@@ -1,8 +1,14 @@
 """The scene's metric ground model (rockcat.plugins.rover.terrain), known answers."""
 
+import dataclasses
+
 import numpy as np
 
-from rockcat.plugins.rover.terrain import _half_sample_mode, _noise_by_range, ground_model
+from rockcat.plugins.rover.planefit import PlaneFitParams
+from rockcat.plugins.rover.terrain import GroundParams, _half_sample_mode, _noise_by_range, ground_model
+
+#: the ground model as the plane-fit stage runs it by default
+PAPER = GroundParams(refits=PlaneFitParams().refits, min_cells=PlaneFitParams().min_points)
 
 
 def test_half_sample_mode_finds_the_ground_under_a_majority_of_rocks():
@@ -53,7 +59,7 @@ def _field(cover: float, noise: float, seed: int = 0):
 
 def test_ground_and_noise_under_a_dense_rock_field():
     xyz, rock, lift = _field(cover=0.55, noise=0.004)
-    gm = ground_model(xyz, np.ones(rock.shape, bool), np.array([0.0, 0.0, -1.5]))
+    gm = ground_model(xyz, np.ones(rock.shape, bool), np.array([0.0, 0.0, -1.5]), PAPER)
     norm = np.sqrt(1 + 0.15**2 + 0.08**2)
     ground = gm.height_m[~rock]
     assert abs(np.nanmedian(ground)) < 0.004  # the datum is the ground, not the rocks
@@ -76,8 +82,8 @@ def test_the_coarse_scale_keeps_a_boulder_wider_than_the_fine_window():
     # on it and halves its top; the 1.55 m scale takes over where the fine ground rises
     # more than 5 cm above it
     xyz, box = _boulder(0.9)
-    one = ground_model(xyz, np.ones(box.shape, bool), np.array([0.0, 0.0, -1.5]), coarse_window_m=0.0)
-    two = ground_model(xyz, np.ones(box.shape, bool), np.array([0.0, 0.0, -1.5]))
+    one = ground_model(xyz, np.ones(box.shape, bool), np.array([0.0, 0.0, -1.5]), dataclasses.replace(PAPER, coarse_window_m=0.0))
+    two = ground_model(xyz, np.ones(box.shape, bool), np.array([0.0, 0.0, -1.5]), PAPER)
     assert (one.height_m[box] > 0.2).mean() < 0.6
     assert (two.height_m[box] > 0.2).mean() > 0.99
     assert abs(np.nanmedian(two.height_m[box]) - 0.25 / np.sqrt(1 + 0.15**2 + 0.08**2)) < 0.01
@@ -86,7 +92,7 @@ def test_the_coarse_scale_keeps_a_boulder_wider_than_the_fine_window():
 
 def test_no_points_no_model():
     xyz = np.full((20, 20, 3), np.nan, np.float32)
-    gm = ground_model(xyz, np.ones((20, 20), bool), np.zeros(3))
+    gm = ground_model(xyz, np.ones((20, 20), bool), np.zeros(3), PAPER)
     assert np.isnan(gm.height_m).all() and np.isnan(gm.noise_m).all()
 
 
@@ -95,6 +101,6 @@ def test_a_stray_point_far_away_does_not_size_the_model():
     # a real XYZ product) would make it 10^10 cells; points beyond max_range_m are left out
     xyz, rock, _ = _field(cover=0.2, noise=0.004)
     xyz[0, 0] = (5000.0, 3000.0, 0.0)
-    gm = ground_model(xyz, np.ones(rock.shape, bool), np.array([0.0, 0.0, -1.5]))
+    gm = ground_model(xyz, np.ones(rock.shape, bool), np.array([0.0, 0.0, -1.5]), PAPER)
     assert np.isnan(gm.height_m[0, 0])
     assert abs(np.nanmedian(gm.height_m[~rock])) < 0.004

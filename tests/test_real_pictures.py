@@ -9,7 +9,6 @@ trained on them), through the whole rover pipeline as ``rockcat run`` runs it, s
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from rockcat.catalog.rows import rocks_table

@@ -15,7 +15,8 @@ def test_third_party_stage_is_discovered():
     if "edge-shape" not in stages():
         pytest.fail("tests/thirdparty_plugin is not installed: run `make test` (it installs it)")
     st = stages()["edge-shape"]
-    assert st.slot == "rover/shape" and st.version == "0.1.0"
+    assert st.slot == "rover/shape" and st.version == "0.2.0"
+    assert st.requires == ("rocks", "image8") and "edge_contrast" in st.provides
 
 
 def test_third_party_stage_output_reaches_the_catalogue(tmp_path, small_archive):

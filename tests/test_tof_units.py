@@ -5,7 +5,6 @@ write; what rockcat cannot read there is noted and ignored."""
 import json
 
 import numpy as np
-import pytest
 
 from rockcat.errors import InputError
 from rockcat.plugins.sources import tof

@@ -41,7 +41,6 @@ Beyond the paper:
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -49,7 +48,8 @@ import numpy as np
 import xarray as xr
 from scipy import ndimage as ndi
 
-from rockcat.camera import CAHV, elevation_map
+from rockcat import state_attrs
+from rockcat.camera import elevation_map
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.pixels import scaled
 from rockcat.plugins.rover.grouping import find_soil, group_rocks
@@ -97,8 +97,8 @@ def _elevation(state: xr.Dataset, shape: tuple[int, int]) -> np.ndarray | None:
     without a camera model."""
     if "camera" not in state.attrs:
         return None
-    cam = CAHV.from_dict(json.loads(state.attrs["camera"]))
-    level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else None
+    cam = state_attrs.camera(state)
+    level = state_attrs.to_level(state)
     return elevation_map(cam, shape, level)
 
 
@@ -268,4 +268,8 @@ STAGE = Stage(
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",
+    requires=("image_dn", "image8", "segments"),
+    uses=("attrs.pixel_scale", "xyz", "attrs.camera", "attrs.to_level"),
+    provides=("sky", "shadow", "small_cand", "pf_objects", "image_rocks", "contrast_ok", "image_gradient",
+              "attrs.background_region")
 )

@@ -76,7 +76,6 @@ verdict (it stands out from its surroundings: classify's contrast test).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,6 +84,7 @@ from scipy import ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from rockcat import state_attrs
 from rockcat.camera import CAHV
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.margin import silhouette_points
@@ -350,7 +350,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     scene_n = np.maximum(state["scene_noise_m"].values, p.min_band_m) if scene_h is not None else None
     if scene_h is not None and p.trim_sigmas > 0:
         combined = trim_to_raised(combined, scene_h, scene_n, p)
-    camera = CAHV.from_dict(json.loads(state.attrs["camera"])) if "camera" in state.attrs else None
+    camera = state_attrs.camera(state)
     centre = np.asarray(camera.c) if camera is not None else np.zeros(3)
     cut_from: dict[int, int] = {}
     if has_xyz and p.occlusion_jump > 0:
@@ -533,4 +533,8 @@ STAGE = Stage(
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
+    requires=("shadow", "contrast_ok", "small_cand", "large_cand", "object_z", "object_resolvable", "scene_noise_m"),
+    uses=("attrs.pixel_scale", "xyz", "segments", "sky", "image_rocks", "image_gradient", "scene_height_m",
+          "attrs.camera"),
+    provides=("rocks", "method", "plane", "range_m", "relief_m", "attrs.accepted_range_m")
 )

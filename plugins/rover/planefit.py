@@ -41,9 +41,6 @@ Beyond the paper, each documented and switchable:
   adjacent basins are joined again unless the saddle between them dips by that
   prominence and by ``dip_fraction`` of the lower peak, so touching rocks (which
   meet near the ground) separate while one rock's facets and noisy top stay whole.
-  (Until v1.11 the prominence was the whole threshold: two touching 9 cm rocks at
-  8 m, 4.5 cm threshold, whose pass lies 3 cm under their tops stayed one rock;
-  until v1.12 the dip fraction was 0.3.)
 * ``ground_window_m`` — the same test also runs against a metric ground model of the
   whole scene (``terrain.ground_model``: local planes fitted with the same refits on
   a grid of ``ground_window_m`` squares in X-Y, blended between nodes), with the
@@ -78,7 +75,6 @@ Scenes without XYZ pass through unchanged.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numba as nb
@@ -86,11 +82,12 @@ import numpy as np
 import xarray as xr
 from scipy import ndimage as ndi
 
+from rockcat import state_attrs
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.extrema import h_maxima
 from rockcat.plugins.rover.ground import expanded_rect, fit_ground, recentred_heights
 from rockcat.plugins.rover.pixels import scaled
-from rockcat.plugins.rover.terrain import GroundModel, ground_model
+from rockcat.plugins.rover.terrain import GROUND_DEFAULTS, GroundModel, GroundParams, ground_model
 
 
 @dataclass(frozen=True)
@@ -109,12 +106,12 @@ class PlaneFitParams:
     corr_px: float = field(default=25.0, metadata={"help": "pixels over which stereo errors are correlated"})
     min_aspect: float = field(default=0.1, metadata={"help": "elevated object: mean rise >= this x its width"})
     min_top_aspect: float = field(default=0.2, metadata={"help": "ground-model rock: top >= this x its width"})
-    ground_window_m: float = field(default=0.85, metadata={"help": "scene ground model: window side (m, whole ground cells); 0 off"})
-    ground_coarse_window_m: float = field(default=1.55, metadata={"help": "scene ground model: coarse window side (m, whole ground cells); 0 one scale"})
-    ground_max_rise_m: float = field(default=0.05, metadata={"help": "scene ground model: fine ground at most this above the coarse (m)"})
-    ground_step_m: float = field(default=0.25, metadata={"help": "scene ground model: node spacing (m)"})
-    ground_cell_m: float = field(default=0.05, metadata={"help": "scene ground model: X-Y cell (m)"})
-    ground_max_range_m: float = field(default=40.0, metadata={"help": "scene ground model: points farther are not modelled (m)"})
+    ground_window_m: float = field(default=GROUND_DEFAULTS["window_m"], metadata={"help": "scene ground model: window side (m, whole ground cells); 0 off"})
+    ground_coarse_window_m: float = field(default=GROUND_DEFAULTS["coarse_window_m"], metadata={"help": "scene ground model: coarse window side (m, whole ground cells); 0 one scale"})
+    ground_max_rise_m: float = field(default=GROUND_DEFAULTS["max_rise_m"], metadata={"help": "scene ground model: fine ground at most this above the coarse (m)"})
+    ground_step_m: float = field(default=GROUND_DEFAULTS["step_m"], metadata={"help": "scene ground model: node spacing (m)"})
+    ground_cell_m: float = field(default=GROUND_DEFAULTS["cell_m"], metadata={"help": "scene ground model: X-Y cell (m)"})
+    ground_max_range_m: float = field(default=GROUND_DEFAULTS["max_range_m"], metadata={"help": "scene ground model: points farther are not modelled (m)"})
     max_rock_m: float = field(default=3.0, metadata={"help": "ground-model component wider than this: terrain"})
     split_touching: bool = field(default=True, metadata={"help": "split components at significant height saddles"})
     split_prominence: float = field(default=0.5, metadata={"help": "touching split: peaks rise this x the detection threshold"})
@@ -425,13 +422,14 @@ def run(state: xr.Dataset, p: PlaneFitParams) -> xr.Dataset:
     resolvable = np.zeros(shape, bool)
     cands = []
     fitted = set()
-    camera_c = np.asarray(json.loads(state.attrs["camera"])["c"]) if "camera" in state.attrs else np.zeros(3)
+    camera_c = state_attrs.camera_centre(state)
     found = list(_components(xyz, objs, excluded, camera_c, shape, p, zmap, resolvable))
     model = {}
     if p.ground_window_m > 0:
-        gm = ground_model(xyz, ~excluded, camera_c, p.ground_window_m, p.ground_step_m, p.ground_cell_m,
-                          p.refits, min_cells=p.min_points, max_range_m=p.ground_max_range_m,
-                          coarse_window_m=p.ground_coarse_window_m, max_rise_m=p.ground_max_rise_m)
+        gm = ground_model(xyz, ~excluded, camera_c, GroundParams(
+            window_m=p.ground_window_m, step_m=p.ground_step_m, cell_m=p.ground_cell_m, refits=p.refits,
+            min_cells=p.min_points, max_range_m=p.ground_max_range_m, coarse_window_m=p.ground_coarse_window_m,
+            max_rise_m=p.ground_max_rise_m))
         found += list(_scene_ground(xyz, excluded, camera_c, gm, shape, p))
         model = {
             "scene_height_m": (("y", "x"), gm.height_m, {"units": "m", "description": "height above the scene ground model"}),
@@ -479,4 +477,7 @@ STAGE = Stage(
     params=PlaneFitParams,
     run=run,
     doc="targeted ground plane fit with refits under the plane; >2 cm (and > 3 sigma noise) above = rock",
+    requires=("segments", "sky", "pf_objects"),
+    uses=("attrs.pixel_scale", "xyz", "small_cand", "attrs.camera"),
+    provides=("large_cand", "object_z", "object_resolvable", "ground_height_m", "scene_height_m", "scene_noise_m")
 )

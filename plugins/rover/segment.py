@@ -65,4 +65,7 @@ STAGE = Stage(
     params=SegmentParams,
     run=run,
     doc="EDISON-style joint spatial-range mean shift (flat kernel), region fusion and pruning",
+    requires=("image_dn",),
+    uses=("attrs.pixel_scale",),
+    provides=("image8", "segments")
 )

@@ -9,9 +9,7 @@ Metric measures with XYZ (points of the footprint, in the XYZ frame, Z down):
   the camera centre.
 * ``width_m`` — horizontal extent across the line of sight: the points projected on
   the horizontal direction perpendicular to the camera-to-rock azimuth, 99.5th minus
-  0.5th percentile (``extent_trim_pct``; until v1.1 the 98th minus the 2nd, which
-  measured a disc 0.9 x its diameter: matched rocks' widths were 10 % short at the
-  median on the synthetic sets, 3-4 % now).
+  0.5th percentile (``extent_trim_pct``).
 * ``length_m`` — the same along the line of sight (visible part only).
 * ``height_m`` — the 98th percentile of the points' perpendicular heights above the
   rock's local ground plane (fitted in the merge stage).
@@ -31,7 +29,6 @@ rotated to the local-level frame first.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,7 +36,7 @@ import xarray as xr
 from scipy import ndimage as ndi
 from skimage import measure
 
-from rockcat.camera import CAHV
+from rockcat import state_attrs
 from rockcat.plugin import Stage
 from rockcat.plugins.rover.ellipse import fit_ellipse
 from rockcat.plugins.rover.ground import height_above
@@ -72,8 +69,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     rocks = state["rocks"].values
     n = int(rocks.max())
     xyz = state["xyz"].values if "xyz" in state else None
-    model = CAHV.from_dict(json.loads(state.attrs["camera"])) if "camera" in state.attrs else None
-    level = np.asarray(json.loads(state.attrs["to_level"])) if "to_level" in state.attrs else np.eye(3)
+    model = state_attrs.camera(state)
+    level = state_attrs.to_level(state) if "to_level" in state.attrs else np.eye(3)
     centre = np.asarray(model.c) if model else np.zeros(3)
     planes = state["plane"].values if "plane" in state else np.full((n, 3), np.nan)
     methods = state["method"].values if "method" in state else np.full(n, "", object)
@@ -148,4 +145,10 @@ STAGE = Stage(
     params=ShapeParams,
     run=run,
     doc="Fitzgibbon ellipse (angularity, eccentricity), footprint polygon, metric width/height",
+    requires=("rocks",),
+    uses=("xyz", "plane", "method", "attrs.camera", "attrs.to_level"),
+    provides=("area_px", "bbox_row_min", "bbox_col_min", "bbox_row_max", "bbox_col_max", "centroid_row",
+              "centroid_col", "boundary_rows", "boundary_cols", "at_image_border", "ellipse_row", "ellipse_col",
+              "ellipse_a_px", "ellipse_b_px", "ellipse_theta_deg", "angularity", "circularity", "x_m", "y_m", "z_m",
+              "width_m", "height_m", "length_m", "width_height_ratio", "diameter_m", "attrs.frame")
 )

@@ -37,7 +37,7 @@ no fitted plane) and the noise in metres per pixel.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 
 import numba as nb
 import numpy as np
@@ -263,21 +263,38 @@ def _keep_boulders(planes: np.ndarray, coarse: np.ndarray, x0: float, y0: float,
     planes[on] = coarse[on]
 
 
-def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, window_m: float = 0.85,
-                 step_m: float = 0.25, cell_m: float = 0.05, refits: int = 3, min_cells: int = 30,
-                 noise_bin_m: float = 1.0, max_range_m: float = 40.0, coarse_window_m: float = 1.55,
-                 max_rise_m: float = 0.05) -> GroundModel:
-    """Model the ground under every pixel of ``use`` within ``max_range_m`` of the
-    camera (see the module docstring; the cells cover the points' X-Y bounding box,
+@dataclass(frozen=True)
+class GroundParams:
+    """The scene ground model's settings; the plane-fit stage's ``ground_*`` parameters
+    take their defaults from here, and it passes its own (the paper's) ``refits`` and
+    ``min_points``."""
+
+    refits: int  # refits using only points under the plane
+    min_cells: int  # cells needed for a node's fit
+    window_m: float = 0.85  # side of a node's square (m; the nearest odd number of cells: 17)
+    step_m: float = 0.25  # node spacing (m)
+    cell_m: float = 0.05  # X-Y cell (m)
+    noise_bin_m: float = 1.0  # range bins of the noise estimate (m)
+    max_range_m: float = 40.0  # points farther are not modelled (m)
+    coarse_window_m: float = 1.55  # the coarse scale's square (m; 31 cells; 0: one scale)
+    max_rise_m: float = 0.05  # how far the fine ground may stand above the coarse (m)
+
+
+#: the defaults of ``GroundParams`` by field name
+GROUND_DEFAULTS = {f.name: f.default for f in fields(GroundParams) if f.default is not MISSING}
+
+
+def ground_model(xyz: np.ndarray, use: np.ndarray, camera_c: np.ndarray, params: GroundParams) -> GroundModel:
+    """Model the ground under every pixel of ``use`` within ``params.max_range_m`` of
+    the camera (see the module docstring; the cells cover the points' X-Y bounding box,
     so a stray point kilometres away must not size the grid).
 
     ``xyz`` is (rows, cols, 3) in metres, Z down; ``camera_c`` the camera centre in the
-    same frame (for ranges); ``window_m`` is the side of a node's square, taken as the
-    nearest odd number of ``cell_m`` cells (0.85 m: 17 cells), ``coarse_window_m`` the
-    coarse one's (1.55 m: 31 cells; 0: one scale) and ``max_rise_m`` how far the fine
-    ground may stand above the coarse (metres); the defaults are the plane-fit
-    stage's. Returns a :class:`GroundModel`.
+    same frame (for ranges). Returns a :class:`GroundModel`.
     """
+    p = params
+    window_m, step_m, cell_m, refits, min_cells = p.window_m, p.step_m, p.cell_m, p.refits, p.min_cells
+    noise_bin_m, max_range_m, coarse_window_m, max_rise_m = p.noise_bin_m, p.max_range_m, p.coarse_window_m, p.max_rise_m
     shape = use.shape
     rng = np.linalg.norm(np.asarray(xyz, np.float64) - np.asarray(camera_c, float), axis=-1)
     with np.errstate(invalid="ignore"):

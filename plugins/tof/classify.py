@@ -81,13 +81,13 @@ not grow a boulder over them (a 0.50 m boulder beside a rejected mound grew onto
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
+from rockcat import state_attrs
 from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.frame_border import frame_border
 from rockcat.plugins.tof.neighbours import concave_share
@@ -208,7 +208,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
                   if p.max_crease_share > 0 else None)  # the crease normals of tof/preprocess
     link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
     tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
-    up = np.asarray(json.loads(state.attrs["up"]), float) if "up" in state.attrs else -cpts.mean(axis=0)
+    up = state_attrs.up(state) if "up" in state.attrs else -cpts.mean(axis=0)
     border = frame_border(state) if tree is not None else None  # only the protrusion test needs it
     cands = []
     dirt = np.zeros(n, bool)
@@ -264,4 +264,8 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.13", params=ClassifyParams, run=run,
-              doc="false-candidate test (mean score > 1 sigma of the pile), protrusion and crease tests, sizes largest first, optional intensity test")
+              doc="false-candidate test (mean score > 1 sigma of the pile), protrusion and crease tests, sizes largest first, optional intensity test",
+              requires=("cxyz", "score", "pile_score_std", "cand_size", "cand_points"),
+              uses=("cnormal", "cintensity", "ccrease_normal", "attrs.up", "attrs.intensity_missing",
+                    "attrs.coarse_voxel_m"),
+              provides=("boulder", "boulder_size", "boulder_score", "dirt"))

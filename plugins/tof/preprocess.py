@@ -133,4 +133,7 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.2", params=PreprocessParams, run=run,
-              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels")
+              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels",
+              requires=("xyz", "intensity"),
+              uses=("attrs.intensity_missing",),
+              provides=("cxyz", "cnormal", "ccrease_normal", "cintensity", "coarse_of_point", "attrs.coarse_voxel_m"))

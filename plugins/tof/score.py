@@ -38,4 +38,6 @@ def run(state: xr.Dataset, p: ScoreParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-score", slot="tof/score", version="1.1", params=ScoreParams, run=run,
-              doc="oversize curvature score per feature size, and the pile's score standard deviation")
+              doc="oversize curvature score per feature size, and the pile's score standard deviation",
+              requires=("cxyz", "cnormal"),
+              provides=("score", "pile_score_std"))

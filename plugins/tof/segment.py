@@ -55,7 +55,6 @@ Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse in
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +63,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from rockcat import state_attrs
 from rockcat.plugin import Stage
 from rockcat.plugins.tof.neighbours import (components, concave_pairs, graph_components, graph_watershed,
                                             oversize_score, pairs_within)
@@ -225,7 +225,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     pts = state["cxyz"].values.astype(np.float64)
     nrm = state["cnormal"].values.astype(np.float64)
     crease_nrm = state["ccrease_normal"].values.astype(np.float64) if "ccrease_normal" in state else nrm
-    up = np.asarray(json.loads(state.attrs["up"]))
+    up = state_attrs.up(state)
     link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
     n = len(pts)
     tree = cKDTree(pts)
@@ -280,4 +280,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.5", params=SegmentParams, run=run,
-              doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size")
+              doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size",
+              requires=("cxyz", "cnormal", "score", "pile_score_std", "attrs.up"),
+              uses=("ccrease_normal", "attrs.coarse_voxel_m"),
+              provides=("cand_points", "cand_seed", "cand_size"))

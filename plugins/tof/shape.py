@@ -181,4 +181,11 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.6", params=ShapeParams, run=run,
-              doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices")
+              doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices",
+              requires=("xyz", "raw_index", "cxyz", "cnormal", "coarse_of_point", "boulder_size", "boulder_score",
+                        "attrs.width", "attrs.height"),
+              uses=("dirt", "attrs.coarse_voxel_m"),
+              provides=("point_label", "point_indices", "method", "area_px", "bbox_row_min", "bbox_col_min",
+                        "bbox_row_max", "bbox_col_max", "centroid_row", "centroid_col", "boundary_rows",
+                        "boundary_cols", "at_image_border", "x_m", "y_m", "z_m", "range_m", "width_m", "height_m",
+                        "length_m", "diameter_m", "volume_m3", "feature_size_m"))

@@ -69,8 +69,7 @@ def _line(text: str, style: str | None = None) -> None:
 def cmd_plugins(args) -> int:
     from rich.table import Table
 
-    from rockcat.config import DEFAULT_PLUGINS
-    from rockcat.plugin import PIPELINES, param_fields, sources, stages_for
+    from rockcat.plugin import PIPELINES, builtin_defaults, param_fields, sources, stages_for
 
     con = _console()
     for pipeline, slots in PIPELINES.items():
@@ -81,13 +80,17 @@ def cmd_plugins(args) -> int:
                 con.print(f"[bold]{full}[/]: (no plugin installed)")
                 continue
             for name, st in found.items():
-                mark = " (default)" if DEFAULT_PLUGINS.get(full) == name else ""
+                mark = " (default)" if builtin_defaults().get(full) == name else ""
                 t = Table(title=f"{full}: {name} v{st.version}{mark} — {st.doc}", title_justify="left")
                 t.add_column("parameter")
                 t.add_column("default")
                 t.add_column("meaning / units")
                 for n, _typ, default, help_ in param_fields(st.params):
                     t.add_row(n, repr(default), help_)
+                t.caption = "; ".join(f"{what}: {', '.join(names)}" for what, names in
+                                      (("requires", st.requires), ("uses if present", st.uses),
+                                       ("provides", st.provides)) if names) or "no declared state contract"
+                t.caption_justify = "left"
                 con.print(t)
     con.print("[bold]sources[/]: " + ", ".join(f"{n} v{s.version} ({s.doc})" for n, s in sources().items()))
     return 0

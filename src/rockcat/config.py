@@ -30,21 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from rockcat.errors import ConfigError
-from rockcat.plugin import PIPELINES, Stage, make_params, sources, stages, stages_for
-
-#: The plugin each slot runs unless the configuration picks another.
-DEFAULT_PLUGINS: dict[str, str] = {
-    "rover/segment": "meanshift",
-    "rover/classify": "di-classify",
-    "rover/plane-fit": "di-plane-fit",
-    "rover/merge": "di-merge",
-    "rover/shape": "di-shape",
-    "tof/preprocess": "mm-preprocess",
-    "tof/score": "mm-score",
-    "tof/segment": "mm-segment",
-    "tof/classify": "mm-classify",
-    "tof/shape": "mm-shape",
-}
+from rockcat.plugin import (PIPELINES, Stage, builtin_defaults, check_contract, make_params, sources, stages,
+                            stages_for)
 
 
 @dataclass(frozen=True)
@@ -127,6 +114,7 @@ def resolve(raw: dict[str, Any]) -> PipelineConfig:
         if key not in PIPELINES:
             raise ConfigError(f"unknown pipeline [{key}]; valid: {', '.join(PIPELINES)}, sources")
     installed = stages()
+    defaults = builtin_defaults()
     pipelines: dict[str, tuple[ResolvedStage, ...]] = {}
     missing: list[str] = []
     for pipeline, slots in PIPELINES.items():
@@ -138,7 +126,7 @@ def resolve(raw: dict[str, Any]) -> PipelineConfig:
         for slot in slots:
             full = f"{pipeline}/{slot}"
             opts = dict(table.get(slot, {}))
-            name = opts.pop("plugin", DEFAULT_PLUGINS.get(full))
+            name = opts.pop("plugin", defaults.get(full))
             candidates = stages_for(full)
             if name not in installed or installed[name].slot != full:
                 if "plugin" not in table.get(slot, {}) and not candidates:
@@ -150,5 +138,6 @@ def resolve(raw: dict[str, Any]) -> PipelineConfig:
             stage = installed[name]
             resolved.append(ResolvedStage(full, stage, make_params(stage, opts)))
         if len(resolved) == len(slots):
+            check_contract(pipeline, (r.stage for r in resolved))
             pipelines[pipeline] = tuple(resolved)
     return PipelineConfig(pipelines, enabled, tuple(missing))

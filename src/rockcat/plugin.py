@@ -36,6 +36,14 @@ PIPELINES: dict[str, tuple[str, ...]] = {
     "rover": ("segment", "classify", "plane-fit", "merge", "shape"),
     "tof": ("preprocess", "score", "segment", "classify", "shape"),
 }
+#: What every source feeding a pipeline puts in the state it loads (variables, and
+#: attributes as ``attrs.NAME``): the start of the stage contract. Rover sources may add
+#: ``xyz`` (the XYZ product, absent for image-only scenes), ``attrs.camera`` and
+#: ``attrs.to_level``; stages read those when present (``Stage.uses``).
+SOURCE_PROVIDES: dict[str, tuple[str, ...]] = {
+    "rover": ("image_dn",),
+    "tof": ("xyz", "intensity", "raw_index", "attrs.width", "attrs.height", "attrs.up"),
+}
 #: Which pipeline a scene kind runs. ``image`` scenes take the rover pipeline
 #: image-only (the plane-fit stage passes them through: there is no XYZ).
 KIND_PIPELINE: dict[str, str] = {"rover": "rover", "image": "rover", "tof": "tof"}
@@ -55,7 +63,12 @@ def notes_of(state: xr.Dataset) -> list[str]:
 
 @dataclass(frozen=True)
 class Stage:
-    """A stage plugin. ``slot`` is ``"<pipeline>/<slot>"``, e.g. ``"rover/segment"``."""
+    """A stage plugin. ``slot`` is ``"<pipeline>/<slot>"``, e.g. ``"rover/segment"``.
+
+    The state contract: ``requires`` names what ``run`` cannot do without, ``uses`` what
+    it reads when present, ``provides`` what it adds: state variables (data variables
+    or coordinates) by name, attributes as ``attrs.NAME``. A configured pipeline is
+    checked against it when the configuration is read (``check_contract``)."""
 
     name: str
     slot: str
@@ -63,6 +76,9 @@ class Stage:
     params: type
     run: Callable[[xr.Dataset, Any], xr.Dataset]
     doc: str = ""
+    requires: tuple[str, ...] = ()
+    uses: tuple[str, ...] = ()
+    provides: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         pipeline, _, slot = self.slot.partition("/")
@@ -227,13 +243,40 @@ def _load(group: str, cls: type) -> dict:
             continue
         found[ep.name] = obj
         origin[ep.name] = where
+        _ORIGIN[(group, ep.name)] = _distribution(ep)
     return dict(sorted(found.items()))
+
+
+_ORIGIN: dict[tuple[str, str], str] = {}  # (group, plugin name) -> distribution that installed it
 
 
 def _distribution(ep) -> str:
     """Return the name of the distribution that declares entry point ``ep`` ('' if unknown)."""
     dist = getattr(ep, "dist", None)
     return (dist.metadata["Name"] or "") if dist is not None else ""
+
+
+def check_contract(pipeline: str, chain: Iterable[Stage]) -> None:
+    """Raise :class:`ConfigError` when a stage of ``chain`` (the pipeline's stages in
+    slot order) requires a variable or attribute that neither the pipeline's sources
+    (``SOURCE_PROVIDES``) nor an earlier stage provides; the message names the slot,
+    the plugin and what is missing."""
+    available = {name: f"the {pipeline} sources" for name in SOURCE_PROVIDES.get(pipeline, ())}
+    for stage in chain:
+        missing = [r for r in stage.requires if r not in available]
+        if missing:
+            have = ", ".join(sorted(available)) or "nothing"
+            raise ConfigError(f"[{stage.slot.replace('/', '.')}] plugin {stage.name!r} requires "
+                              f"{', '.join(repr(m) for m in missing)}, which no source or earlier stage of the "
+                              f"{pipeline} pipeline provides (available there: {have})")
+        for p in stage.provides:
+            available.setdefault(p, stage.slot)
+
+
+def builtin_defaults() -> dict[str, str]:
+    """Return the plugin each slot runs unless a configuration picks another: the one
+    rockcat itself installs for it (its entry points are the one list of names)."""
+    return {s.slot: n for n, s in stages().items() if _ORIGIN.get((STAGE_GROUP, n)) == "rockcat"}
 
 
 def stages_for(slot: str) -> dict[str, Stage]:
