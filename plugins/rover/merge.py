@@ -11,8 +11,16 @@ percentile of the heights above that plane of its points and of a rim
 included — after the trim to raised pixels below, a 2 px rim stayed on the rock's
 flank and 6-8 cm rocks fell under the cut; ``relief_percentile`` = 0 is the plain maximum minus
 minimum, the percentiles only shed stereo blunders) is under ``min_relief_m``.
-(Session 2 used the 98th/2nd percentiles: they shaved rocks 5-6 cm high under the
-5 cm cut; with 0.5 seed-1 F1 0.764 -> 0.778, held-out 0.697 -> 0.705.)
+
+Without XYZ (image-only) the same range limit holds through the camera model, where
+the label gives one: a rock stands on the ground, so the ray through the bottom of its
+footprint meets flat ground (the level plane ``camera height`` below the camera centre,
+the rover frame's origin taken as on the ground) at about its range. A rock whose base
+ray meets that plane beyond ``max_range_m``, or never (the base is at or above the
+horizon), is dropped: there its footprint is metres across — ridges, hill crests and
+outcrop bands along the horizon, not rocks the catalogue can size. On a rising slope
+the flat-ground range is too long, so rocks on a hillside far above the horizon's
+level are lost too; pictures without a camera model keep every rock.
 
 Beyond the paper, with XYZ: where plane-fit ran the scene ground model, a rock's
 plane is fitted to the points of its rectangle that the model calls ground (within
@@ -324,6 +332,31 @@ def edge_contrast(grad: np.ndarray, labels: np.ndarray, k: int, sl: tuple[slice,
     return float(np.percentile(g[rim], 75) / max(np.median(g[ring]), 0.3))
 
 
+def flat_ground_range(camera: CAHV, level: np.ndarray | None, line: float, sample: float) -> float:
+    """Return the distance (m) from the camera centre at which the ray through pixel
+    (``line``, ``sample``) meets flat ground: the level plane through the model frame's
+    origin (a rover frame's origin is on the ground), ``level`` rotating the model frame
+    into a local-level Z-down one (identity when None). Infinite for a ray at or above
+    the horizon, or a camera not above that plane."""
+    rot = np.eye(3) if level is None else np.asarray(level, float)
+    ray = rot @ camera.rays(np.array([line]), np.array([sample]))[0]
+    height = -float((rot @ np.asarray(camera.c, float))[2])  # Z down: the camera stands at -height
+    if ray[2] <= 1e-9 or height <= 0:
+        return float("inf")
+    return height / float(ray[2])
+
+
+def _beyond_range(mask: np.ndarray, sl: tuple[slice, slice], camera: CAHV, level: np.ndarray | None,
+                  max_range_m: float) -> bool:
+    """Return whether an image-only rock (``mask`` within ``sl``) stands beyond
+    ``max_range_m`` on flat ground: its footprint's lowest row, at the middle of that
+    row's pixels, is the base the ray meets the ground at."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    bottom = int(rows[-1])
+    col = float(np.flatnonzero(mask[bottom]).mean())
+    return flat_ground_range(camera, level, bottom + sl[0].start, col + sl[1].start) > max_range_m
+
+
 def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     """Add ``rocks`` (int32 labels 1..k) and per-rock ``method``, ``relief_m``,
     ``range_m`` and ``plane`` (A, B, C of the rock's local ground) on dimension ``rock``."""
@@ -351,6 +384,7 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
     if scene_h is not None and p.trim_sigmas > 0:
         combined = trim_to_raised(combined, scene_h, scene_n, p)
     camera = state_attrs.camera(state)
+    level = state_attrs.to_level(state)
     centre = np.asarray(camera.c) if camera is not None else np.zeros(3)
     cut_from: dict[int, int] = {}
     if has_xyz and p.occlusion_jump > 0:
@@ -368,6 +402,8 @@ def run(state: xr.Dataset, p: MergeParams) -> xr.Dataset:
         origin = cut_from.get(k, k)
         method = "large" if origin <= n_large else ("small" if origin <= n_large + n_small else "image")
         if not has_xyz:
+            if camera is not None and _beyond_range(combined[sl] == k, sl, camera, level, p.max_range_m):
+                continue
             keep_ids.append(k)
             methods.append(method)
             reliefs.append(np.nan)
@@ -529,12 +565,12 @@ def complete_into_margin(rocks: np.ndarray, segments: np.ndarray, has_xyz: np.nd
 STAGE = Stage(
     name="di-merge",
     slot="rover/merge",
-    version="1.19",
+    version="1.20",
     params=MergeParams,
     run=run,
     doc="combine candidates (range-based wins), elevation test, drop > 30 m or < 5 cm relief",
     requires=("shadow", "contrast_ok", "small_cand", "large_cand", "object_z", "object_resolvable", "scene_noise_m"),
     uses=("attrs.pixel_scale", "xyz", "segments", "sky", "image_rocks", "image_gradient", "scene_height_m",
-          "attrs.camera"),
+          "attrs.camera", "attrs.to_level"),
     provides=("rocks", "method", "plane", "range_m", "relief_m", "attrs.accepted_range_m")
 )
