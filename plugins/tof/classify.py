@@ -77,6 +77,13 @@ synthetic piles (dirt a third as reflective as rock) mounds measure 0.40-0.61 of
 cloud's median and boulders 1.06-2.1 (0.5 let two mounds in 10 through). The points of
 a candidate rejected so are kept as ``dirt`` (since 1.11): the flat-face extension does
 not grow a boulder over them (a 0.50 m boulder beside a rejected mound grew onto it).
+
+Beyond the paper, since 1.14, on by default (``rock_around``): the pile is found before
+its boulders. What of the frame is the rock around the pile — a drawpoint's walls and
+roof, the brow and the wall around the opening, a bench face — is found by physics
+(``tof/pile.py``: pieces steeper than the angle of repose allows and flat at the scale of
+metres), and a candidate more than ``max_rock_around_share`` on it is no boulder; the
+scene's notes say how many points were taken as which kind of rock.
 """
 
 from __future__ import annotations
@@ -91,6 +98,7 @@ from rockcat import state_attrs
 from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.frame_border import frame_border
 from rockcat.plugins.tof.neighbours import concave_share
+from rockcat.plugins.tof.pile import rock_around
 from rockcat.plugins.tof.shape import principal_dims
 
 
@@ -111,6 +119,8 @@ class ClassifyParams:
     max_crease_share: float = field(default=0.3, metadata={"help": "share of points on a concave crease at most (0: off)"})
     jump_voxels: float = field(default=2.5, metadata={"help": "crease test: neighbours within this (x coarse voxel), as in tof/segment"})
     concavity_deg: float = field(default=10.0, metadata={"help": "crease test: normals converging by more (deg)"})
+    rock_around: bool = field(default=True, metadata={"help": "drop candidates mostly on the rock around the pile: walls, roof, brow (tof/pile.py)"})
+    max_rock_around_share: float = field(default=0.5, metadata={"help": "share of a candidate's points on that rock at most"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
     min_reflectivity_ratio: float = field(default=0.7, metadata={"help": "median reflectivity / the cloud median at least"})
 
@@ -210,12 +220,21 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
     up = state_attrs.up(state) if "up" in state.attrs else -cpts.mean(axis=0)
     border = frame_border(state) if tree is not None else None  # only the protrusion test needs it
+    around = np.zeros(n, bool)
+    if p.rock_around and n:
+        around, pieces = rock_around(cpts, up)
+        if pieces:
+            kinds = ", ".join(f"{k} {c} points" for k, c in pieces)
+            state = with_note(state, f"pile: {int(around.sum())} of {n} coarse points lie on the rock around it "
+                                     f"({kinds}; steep and flat at a boulder's scale): no boulder there")
     cands = []
     dirt = np.zeros(n, bool)
     for k in range(state.sizes.get("cand", 0)):
         size = float(state["cand_size"].values[k])
         si = sizes.index(size)
         members = state["cand_points"].values[k]
+        if around.any() and around[members].mean() > p.max_rock_around_share:
+            continue
         mean_score = float(state["score"].values[si][members].mean())
         rise = (protrusion(cpts, members, tree, p.ring_m, up, bool(border[members].any()), p.min_ring_points,
                            p.wide_ring_m) if tree is not None else float("nan"))
@@ -263,7 +282,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.13", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.14", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), protrusion and crease tests, sizes largest first, optional intensity test",
               requires=("cxyz", "score", "pile_score_std", "cand_size", "cand_points"),
               uses=("cnormal", "cintensity", "ccrease_normal", "attrs.up", "attrs.intensity_missing",

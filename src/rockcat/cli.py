@@ -445,9 +445,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tof-intensity", choices=["sr4030", "8bit", "unit", "none"], default=None,
                    help="units of the TOF frames' intensity: SR4030-like amplitude (default), 8-bit (/ 40, "
                         "clipped at 255), normalised (/ 10^5), or none (x y z frames)")
-    s.add_argument("--tof-pile", choices=["heap", "fragments"], default=None,
-                   help="the TOF pile: a heap of fines and cobbles with analytic boulders on it (default), or a "
-                        "muck pile deposited fragment by fragment (0.08-1.2 m), z-buffered: a second renderer")
+    s.add_argument("--tof-pile", choices=["heap", "fragments", "drawpoint"], default=None,
+                   help="the TOF pile: a heap of fines and cobbles with analytic boulders on it (default), a "
+                        "muck pile deposited fragment by fragment (0.08-1.2 m), z-buffered: a second renderer, or "
+                        "a drawpoint's muck pile with its rough walls, roof and brow in view (truth marks them)")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth or human labels",

@@ -191,4 +191,8 @@ def format_report(rep: dict) -> str:
     mounds = (rep.get("tof") or {}).get("mounds")
     if mounds and mounds["total"]:
         lines.append(f"tof: dirt mounds reported as boulders: {mounds['reported']} of {mounds['total']}")
+    around = (rep.get("tof") or {}).get("rock_around")
+    if around:
+        lines.append(f"tof: false boulders on walls, roof or brow: {around['false_boulders_on_it']} "
+                     f"(in {around['frames']} frames that show them)")
     return "\n".join(lines)

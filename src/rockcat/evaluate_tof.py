@@ -13,7 +13,9 @@ a check on that rule; ``all, dirt mounds not counted`` leaves reported mounds ou
 (what the paper's geometric method, blind to material, can reach; the mound line of
 the report says how many were reported); ``clear view`` holds the boulders that are
 none of the hard cases below (recall only, like them: their precision, F1 and false
-positives are None). Hard cases reported separately: nearly flush
+positives are None). Where the truth marks the rock around the pile (``not_pile``: a
+drawpoint's walls, roof and brow), ``rock_around`` counts the false positives lying
+mostly on it. Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
 would show alone: visible / alone < 0.5) and far (range > ``far_m``, 4 m: the SR4030
 measures to 5 m, unambiguous at its 30 MHz modulation; from 4 m its pixels lie 1.7 cm
@@ -44,6 +46,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
     far = f"far (> {far_m:g} m)"
     dim_err: list[float] = []
     mound_reported = mound_total = 0
+    around_fp = around_frames = 0  # false positives on the rock around the pile; frames that show it
 
     def add(key, t):
         tallies.setdefault(key, Tally()).add(t)
@@ -57,6 +60,11 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
         det_sets = [set(np.asarray(p, int).tolist()) for p in dets.point_indices] if dets is not None else []
         det_dims = [sorted([r.length_m, r.width_m, r.height_m], reverse=True) for r in dets.itertuples()] if dets is not None else []
         used: set[int] = set()
+        around = set()
+        for kind, idx in (t.get("not_pile") or {}).items():
+            if kind != "floor":
+                around.update(idx)
+        around_frames += bool(around)
         for b in sorted(t["boulders"], key=lambda b: -len(b["point_indices"])):
             truth = set(b["point_indices"])
             best, bj = 0.0, -1
@@ -98,6 +106,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 if not det_dims[j][0] < min_size_m:  # an unmeasured (NaN) detection counts too
                     add("all", Tally(fp=1))
                     add(NO_MOUNDS, Tally(fp=1))
+                    around_fp += bool(around) and len(det_sets[j] & around) > 0.5 * len(det_sets[j])
     recall_only = [CLEAR, "nearly flush", "partly hidden / edge-on", far]  # subsets of the truth
     order = ["all", ANY_SIZE, NO_MOUNDS] + recall_only
     out = {k: tallies[k].report() for k in order if k in tallies}
@@ -108,4 +117,6 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
             v["fp"], v["precision"], v["f1"] = None, None, None
     out["median_principal_dim_rel_err"] = float(np.median(dim_err)) if dim_err else None
     out["mounds"] = {"total": mound_total, "reported": mound_reported}
+    if around_frames:
+        out["rock_around"] = {"frames": around_frames, "false_boulders_on_it": around_fp}
     return out

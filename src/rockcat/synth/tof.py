@@ -136,10 +136,31 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
         solids.append({"centre": centre, "axes": ax, "rot": rot_b, "facets": fac, "nf": len(f), "d": d,
                        "embed": embed, "mound": is_mound,
                        "refl": rng.uniform(0.25, 0.35) if is_mound else rng.uniform(0.8, 1.2)})
+    frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale)
+    frame.info.update({"heap_height_m": heap_h, "heap_radius_m": heap_r, "mound": want_mound,
+                       "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})
+    return frame
+
+
+def _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale,
+            walls=None) -> TofFrame:
+    """Ray-cast a frame of ``width`` x ``height`` from the sensor at ``pos`` (world, m) with
+    axes ``rot``: the heightfield ``hm`` (Z-down heights over a grid at ``x0``, ``y0`` of
+    ``cell`` m; ``surface(x, y)`` samples it), the ``solids`` (boulders and mounds) and
+    optionally ``walls(pos, dirs)`` -> (distance, class, normal) per ray of rock surfaces
+    that are not the pile (inf where a ray misses them). Returns the frame with its truth;
+    ``info["surface"]`` holds each pixel's class (0 pile or nothing, else the walls')."""
     dirs_s = pixel_rays(width, height)
     dirs = dirs_s.reshape(-1, 3) @ rot.T
     # the ground beyond the heightmap is flat (edge value 0 there)
     depth = heightmap.cast(pos, dirs, hm, x0, y0, cell, slope, 15.0)
+    wall_cls = np.zeros(len(dirs), np.int8)
+    wall_n = None
+    if walls is not None:
+        t_w, cls_w, wall_n = walls(pos, dirs)
+        nearer = t_w < depth
+        depth = np.where(nearer, t_w, depth)
+        wall_cls = np.where(nearer, cls_w, 0).astype(np.int8)
     ids = np.zeros(len(dirs), np.int64)
     which = np.full(len(dirs), -1, np.int64)
     cen = np.array([s["centre"] for s in solids]).reshape(-1, 3)
@@ -158,6 +179,8 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
         b = ids[i] - 1
         if b >= 0:
             normals[i] = rock_normal(pts[i], cen[b], axs[b], rts[b], fcs[b], which[i])
+        elif wall_cls[i]:
+            normals[i] = wall_n[i]
         else:
             e = 0.02
             dhx = (surface(pts[i, 0] + e, pts[i, 1]) - surface(pts[i, 0] - e, pts[i, 1])) / (2 * e)
@@ -218,6 +241,6 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
     s2w = np.eye(4)
     s2w[:3, :3] = rot
     s2w[:3, 3] = pos
+    surface_cls = np.where(np.isfinite(img_r) & ~stray & ~mixed, wall_cls.reshape(height, width), 0)
     return TofFrame(xyz=xyz, intensity=inten, instance=inst, boulders=boulders, sensor_to_world=s2w,
-                    info={"heap_height_m": heap_h, "heap_radius_m": heap_r, "mound": want_mound,
-                          "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})
+                    info={"surface": surface_cls.astype(np.int8)})

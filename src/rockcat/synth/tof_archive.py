@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, render_frame
+from rockcat.synth.tof_drawpoint import SURFACES, render_drawpoint_frame
 from rockcat.synth.tof_fragments import render_fragment_frame
 
 SITES = ("north-pit", "bench-3", "stope-12")
@@ -52,9 +53,10 @@ INTENSITY_UNITS = {
 }
 
 
-#: The two synthetic piles: a heap with analytic boulders ray-cast on it (``tof``), and a
-#: muck pile deposited fragment by fragment and z-buffered (``tof_fragments``).
-PILES = {"heap": render_frame, "fragments": render_fragment_frame}
+#: The synthetic piles: a heap with analytic boulders ray-cast on it (``tof``), a muck
+#: pile deposited fragment by fragment and z-buffered (``tof_fragments``), and a
+#: drawpoint with its walls, roof and brow in view (``tof_drawpoint``, held out from tuning).
+PILES = {"heap": render_frame, "fragments": render_fragment_frame, "drawpoint": render_drawpoint_frame}
 
 
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
@@ -82,13 +84,16 @@ def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, 
         "sensor_to_world": frame.sensor_to_world.tolist(), "world_up": [0.0, 0.0, -1.0],
         "frames": [name],
     }, indent=1))
+    surface = frame.info.pop("surface", None)
+    not_pile = ({name: np.flatnonzero(surface.ravel() == k).tolist() for k, name in SURFACES.items()}
+                if surface is not None and surface.any() else None)
     truth_dir = out / "truth" / "tof"
     truth_dir.mkdir(parents=True, exist_ok=True)
     scene_id = f"tof:{site}/{stamp}/frame_0000"
     (truth_dir / f"{site}_{stamp}_frame_0000.json").write_text(json.dumps({
         "truth_version": 1, "kind": "tof", "scene_id": scene_id, "product_id": f"{site}/{stamp}/frame_0000",
         "seed": seed, "pile": pile, "width": width, "height": height, "range_noise_scale": noise_scale,
-        "boulders": frame.boulders, **frame.info,
+        "boulders": frame.boulders, **frame.info, **({"not_pile": not_pile} if not_pile else {}),
     }))
     if quicklook:
         from rockcat.catalog.show_tof import render_cloud

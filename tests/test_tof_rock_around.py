@@ -1,0 +1,72 @@
+"""The rock around a pile (tof/pile.py): a drawpoint's walls, roof and brow are found
+by physics — steeper than a pile can stand and flat at the scale of metres — and no
+boulder is reported on them; a pile alone has none."""
+
+import numpy as np
+import pytest
+
+from rockcat.plugins.tof.pile import rock_around
+
+UP = np.array([0.0, -1.0, 0.0])  # sensor frame: x right, y down, z forward
+
+
+def _scene(seed: int = 0):
+    """A pile face at 38 degrees with cobbles and two boulders, a rough vertical wall on
+    its right and a rough roof over it, sampled on a 3 cm grid as coarse voxels are."""
+    rng = np.random.default_rng(seed)
+    g = np.arange(-2.0, 2.0, 0.03)
+    u, v = np.meshgrid(g, np.arange(0.0, 3.0, 0.03))
+    # the pile: rising away from the sensor (z forward) at the angle of repose, 1.8 m below the sensor
+    x, z = u.ravel(), 4.0 + v.ravel()
+    height = np.tan(np.radians(38)) * v.ravel() + 0.04 * rng.standard_normal(x.size)
+    pile = np.column_stack([x, 1.8 - height, z])
+    for cx, cz, r in ((-0.8, 4.8, 0.35), (0.4, 5.6, 0.3)):  # boulders
+        d = np.hypot(pile[:, 0] - cx, pile[:, 2] - cz)
+        pile[:, 1] -= np.sqrt(np.clip(r * r - d * d, 0, None))
+    pile = pile[pile[:, 0] < 1.9]
+    bumps = lambda a, b: 0.08 * np.sin(5 * a + 1) * np.cos(4 * b)  # noqa: E731 - blasted rock
+    wy, wz = np.meshgrid(np.arange(-1.6, 1.8, 0.03), np.arange(4.0, 7.0, 0.03))
+    wall = np.column_stack([1.95 + bumps(wy.ravel(), wz.ravel()), wy.ravel(), wz.ravel()])
+    rx, rz = np.meshgrid(np.arange(-1.9, 1.9, 0.03), np.arange(5.5, 7.5, 0.03))
+    roof = np.column_stack([rx.ravel(), -1.6 + bumps(rx.ravel(), rz.ravel()), rz.ravel()])
+    return pile, wall, roof
+
+
+def test_walls_and_roof_are_found_and_the_pile_with_its_boulders_is_not():
+    pile, wall, roof = _scene()
+    pts = np.vstack([pile, wall, roof])
+    found, pieces = rock_around(pts, UP)
+    on_pile = found[: len(pile)].mean()
+    on_wall = found[len(pile): len(pile) + len(wall)].mean()
+    on_roof = found[len(pile) + len(wall):].mean()
+    assert on_pile < 0.02 and on_wall > 0.8 and on_roof > 0.8
+    assert {k for k, _ in pieces} == {"wall", "roof"}
+
+
+def test_a_pile_alone_has_no_rock_around_it():
+    pile, _, _ = _scene(1)
+    found, pieces = rock_around(pile, UP)
+    assert not found.any() and pieces == []
+
+
+@pytest.mark.slow
+def test_no_boulder_on_the_walls_of_a_drawpoint(tmp_path):
+    """A held-out drawpoint frame through the whole TOF pipeline: its notes name the rock
+    found, and no reported boulder lies mostly on the truth's walls, roof or brow."""
+    from rockcat.config import load_config
+    from rockcat.process import run_pipeline
+    from rockcat.scan import scan_roots
+    from rockcat.synth.tof_archive import write_tof
+
+    import json
+
+    write_tof(tmp_path, seed=7, pile="drawpoint")
+    truth = json.loads(next((tmp_path / "truth" / "tof").glob("*.json")).read_text())
+    around = set().union(*(set(v) for k, v in truth["not_pile"].items() if k != "floor"))
+    cfg = load_config(None)
+    scene = scan_roots([str(tmp_path / "archive")], cfg.enabled_sources()).scenes[0]
+    state, _ = run_pipeline(scene, cfg)
+    assert any(n.startswith("pile: ") for n in state.attrs.get("notes", []))
+    for idx in state["point_indices"].values:
+        assert len(set(np.asarray(idx).tolist()) & around) <= 0.5 * len(idx)
+    assert state.sizes.get("rock", 0) >= 1
