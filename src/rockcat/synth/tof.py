@@ -78,6 +78,25 @@ def _sensor(rng, aim_height, distance=SENSOR_DISTANCE_M):
     return pos, rot
 
 
+def solid(rng, c_xy: np.ndarray, d: float, is_mound: bool, surface) -> dict[str, Any]:
+    """Return a boulder (or, ``is_mound``, a dirt mound) of size ``d`` (m) centred over
+    ``c_xy`` on the surface ``surface(x, y)`` (Z-down height): an ellipsoid, angular
+    (facets) six times in ten, partly embedded, its reflectivity drawn."""
+    a = d / 2
+    ax = np.array([a, a * rng.uniform(0.65, 1.0), a * rng.uniform(0.5, 0.85)])
+    if is_mound:
+        ax[2] = a * 0.55
+    embed = rng.uniform(0.05, 0.6) if not is_mound else 0.35
+    hz = surface(*c_xy)
+    centre = np.array([c_xy[0], c_xy[1], -(hz + ax[2] * (1 - 2 * embed))])
+    rot_b = _rotation(rng.uniform(0, np.pi), rng.uniform(0, 0.5), rng)
+    fac = np.zeros((8, 4))
+    f = _facets(rng, ax, bool(rng.random() < 0.6) and not is_mound)
+    fac[: len(f)] = f
+    return {"centre": centre, "axes": ax, "rot": rot_b, "facets": fac, "nf": len(f), "d": d, "embed": embed,
+            "mound": is_mound, "refl": rng.uniform(0.25, 0.35) if is_mound else rng.uniform(0.8, 1.2)}
+
+
 def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
                  noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M) -> TofFrame:
     """Render the capture of ``seed`` (deterministic) on a sensor of ``pixels`` (width, height)
@@ -111,7 +130,7 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
     # boulders on the face toward the sensor
     view_az = np.arctan2(-pos[1], -pos[0]) + np.pi  # direction from pile to sensor
     count = int(rng.integers(3, 7))
-    solids, kinds = [], []
+    solids = []
     want_mound = bool(rng.random() < 0.35) if mound is None else mound
     for k in range(count + (1 if want_mound else 0)):
         is_mound = want_mound and k == count
@@ -122,20 +141,7 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
             c_xy = np.array([rr * np.cos(ang), rr * np.sin(ang)])
             if all(np.hypot(*(c_xy - s["centre"][:2])) > 0.55 * (d + s["d"]) for s in solids):
                 break
-        a = d / 2
-        ax = np.array([a, a * rng.uniform(0.65, 1.0), a * rng.uniform(0.5, 0.85)])
-        if is_mound:
-            ax[2] = a * 0.55
-        embed = rng.uniform(0.05, 0.6) if not is_mound else 0.35
-        hz = surface(*c_xy)
-        centre = np.array([c_xy[0], c_xy[1], -(hz + ax[2] * (1 - 2 * embed))])
-        rot_b = _rotation(rng.uniform(0, np.pi), rng.uniform(0, 0.5), rng)
-        fac = np.zeros((8, 4))
-        f = _facets(rng, ax, bool(rng.random() < 0.6) and not is_mound)
-        fac[: len(f)] = f
-        solids.append({"centre": centre, "axes": ax, "rot": rot_b, "facets": fac, "nf": len(f), "d": d,
-                       "embed": embed, "mound": is_mound,
-                       "refl": rng.uniform(0.25, 0.35) if is_mound else rng.uniform(0.8, 1.2)})
+        solids.append(solid(rng, c_xy, d, is_mound, surface))
     frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale)
     frame.info.update({"heap_height_m": heap_h, "heap_radius_m": heap_r, "mound": want_mound,
                        "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})

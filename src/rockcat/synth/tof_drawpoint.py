@@ -23,8 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from rockcat.synth import heightmap
-from rockcat.synth.rover import _facets, _rotation
-from rockcat.synth.tof import HEIGHT, WIDTH, TofFrame, _render
+from rockcat.synth.tof import HEIGHT, WIDTH, TofFrame, _render, solid
 
 SURFACES = {1: "wall", 2: "roof", 3: "brow", 4: "floor"}
 REPOSE = np.tan(np.radians(38.0))  # the muck's angle of repose
@@ -139,18 +138,7 @@ def render_drawpoint_frame(seed: int, mound: bool | None = None, pixels: tuple[i
             c_xy = np.array([rng.uniform(-w / 2 + d / 2 + 0.1, w / 2 - d / 2 - 0.1), rng.uniform(y_toe + 0.6, 2.2)])
             if all(np.hypot(*(c_xy - s["centre"][:2])) > 0.55 * (d + s["d"]) for s in solids):
                 break
-        a = d / 2
-        ax = np.array([a, a * rng.uniform(0.65, 1.0), a * rng.uniform(0.5, 0.85)])
-        if is_mound:
-            ax[2] = a * 0.55
-        embed = rng.uniform(0.05, 0.6) if not is_mound else 0.35
-        centre = np.array([c_xy[0], c_xy[1], -(surface(*c_xy) + ax[2] * (1 - 2 * embed))])
-        fac = np.zeros((8, 4))
-        f = _facets(rng, ax, bool(rng.random() < 0.6) and not is_mound)
-        fac[: len(f)] = f
-        solids.append({"centre": centre, "axes": ax, "rot": _rotation(rng.uniform(0, np.pi), rng.uniform(0, 0.5), rng),
-                       "facets": fac, "nf": len(f), "d": d, "embed": embed, "mound": is_mound,
-                       "refl": rng.uniform(0.25, 0.35) if is_mound else rng.uniform(0.8, 1.2)})
+        solids.append(solid(rng, c_xy, d, is_mound, surface))
     frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale,
                     walls=_walls(w, h_dp, h_drive, rng))
     # the floor beyond the toe: heightfield returns on flat ground in front of the pile
