@@ -70,3 +70,22 @@ def test_no_boulder_on_the_walls_of_a_drawpoint(tmp_path):
     for idx in state["point_indices"].values:
         assert len(set(np.asarray(idx).tolist()) & around) <= 0.5 * len(idx)
     assert state.sizes.get("rock", 0) >= 1
+
+
+def test_a_frame_that_would_be_mostly_rock_around_is_left_alone():
+    """A pile seen with its up the wrong way looks like a roof from end to end: the search
+    declines (with a note) instead of taking the whole pile away."""
+    import json
+
+    import xarray as xr
+
+    from rockcat.plugins.tof.classify import ClassifyParams, run
+
+    pile, _, _ = _scene(2)
+    state = xr.Dataset({"cxyz": (("coarse", "xyz"), pile.astype(np.float32)),
+                        "score": (("size", "coarse"), np.zeros((1, len(pile)))),
+                        "pile_score_std": (("size",), np.array([1.0])),
+                        "cand_size": (("cand",), np.zeros(0)), "cand_points": (("cand",), np.empty(0, object))},
+                       coords={"size": [0.3]}, attrs={"up": json.dumps((-UP).tolist())})
+    out = run(state, ClassifyParams(max_crease_share=0.0))
+    assert any("not applied" in n for n in out.attrs["notes"])

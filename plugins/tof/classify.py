@@ -132,6 +132,7 @@ def reflectivity(pts: np.ndarray, nrm: np.ndarray, intensity: np.ndarray) -> np.
     return intensity * r * r / np.maximum(cosi, 0.2)
 
 
+MAX_ROCK_AROUND_FRAME = 0.7  # the rock around a pile takes at most this share of a frame (drawpoints: 0.3-0.45)
 REFITS = 3  # lower-envelope refits of the ring plane, as Di et al. refit the ground
 HALF_RING_SECTORS = 6  # of 12: a ring reaching less than half way round the candidate
 
@@ -223,6 +224,10 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     around = np.zeros(n, bool)
     if p.rock_around and n:
         around, pieces = rock_around(cpts, up)
+        if around.mean() > MAX_ROCK_AROUND_FRAME:  # the pile itself looks like a wall: up is wrong, or no pile
+            state = with_note(state, f"pile: the rock-around search would take {around.mean():.0%} of the frame "
+                                     f"as walls or roof; not applied (is the frame's up right?)")
+            around, pieces = np.zeros(n, bool), []
         if pieces:
             kinds = ", ".join(f"{k} {c} points" for k, c in pieces)
             state = with_note(state, f"pile: {int(around.sum())} of {n} coarse points lie on the rock around it "

@@ -38,9 +38,10 @@ def camera(obj: Any) -> CAHV | None:
 
 
 def camera_centre(obj: Any) -> np.ndarray:
-    """Return the camera centre (m, in the frame of ``xyz``); the origin without a model."""
-    model = camera(obj)
-    return np.asarray(model.c, float) if model is not None else np.zeros(3)
+    """Return the camera centre (m, in the frame of ``xyz``; the model's C, all a range
+    needs); the origin without a model."""
+    a = _attrs(obj)
+    return np.asarray(json.loads(a["camera"])["c"], float) if "camera" in a else np.zeros(3)
 
 
 def to_level(obj: Any) -> np.ndarray | None:
