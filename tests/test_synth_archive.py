@@ -4,10 +4,12 @@ import json
 
 import numpy as np
 import pdr
+import pytest
 
 from rockcat.synth.archive import synth
 
 
+@pytest.mark.slow  # renders a whole archive twice
 def test_same_seed_same_bytes(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     synth(a, 1, 0, seed=9, size=128)
@@ -18,6 +20,7 @@ def test_same_seed_same_bytes(tmp_path):
         assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
 
 
+@pytest.mark.slow  # renders the small archive
 def test_labels_match_the_real_products(small_archive, real_mer):
     real = pdr.read(str(sorted(real_mer.glob("*.IMG"))[0]))
     ffl = sorted((small_archive / "archive").rglob("*FFL*.IMG"))[0]
@@ -37,6 +40,7 @@ def test_labels_match_the_real_products(small_archive, real_mer):
     assert xyl.metadata["DERIVED_IMAGE_PARMS"]["DERIVED_IMAGE_TYPE"] == "XYZ_MAP"
 
 
+@pytest.mark.slow  # renders the small archive
 def test_truth_lies_where_the_xyz_says(small_archive):
     for f in sorted((small_archive / "truth" / "rover").glob("*.json")):
         t = json.loads(f.read_text())
