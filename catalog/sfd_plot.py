@@ -22,8 +22,8 @@ def caption(sfd: SFD) -> str:
     if isinstance(sfd, CatalogSFD):
         parts.append(f"filter: {sfd.where}" if sfd.where else "all ok scenes")
         parts.append(f"range {window_text(*sfd.range_window_m)}" if sfd.range_window_m else "every range")
-    fit = f"k = {sfd.k:.3f} fitted over {sfd.d_min:.2g}-{sfd.d_max:.2g} m" if sfd.k else "no fit (under 5 rocks in range)"
-    parts.append(fit)
+    parts.append(f"k = {sfd.k:.3f} fitted over {sfd.d_min:.2g}-{sfd.d_max:.2g} m" if sfd.k
+                 else "no fit (under 5 rocks in range)")
     if sfd.completeness_m:
         parts.append(f"complete above ~{sfd.completeness_m:.2g} m")
     if isinstance(sfd, CatalogSFD):
@@ -68,8 +68,9 @@ def plot(sfd: SFD, out: Path, title: str | None = None, dpi: int = 100) -> Path:
             a2.annotate(f"k={k:g}", (dd[0], model_fraction(dd[:1], k)[0]), fontsize=7, color="0.5",
                         xytext=(2, 2), textcoords="offset points")
         if sfd.k:
-            a1.loglog(dd, model_number(dd, sfd.k), "-", color="C3", lw=2.2, label=f"Golombek-Rapp fit k = {sfd.k:.3f}")
-            a2.loglog(dd, model_fraction(dd, sfd.k), "-", color="C3", lw=2.2, label=f"Golombek-Rapp fit k = {sfd.k:.3f}")
+            fit = f"Golombek-Rapp fit k = {sfd.k:.3f}"
+            a1.loglog(dd, model_number(dd, sfd.k), "-", color="C3", lw=2.2, label=fit)
+            a2.loglog(dd, model_fraction(dd, sfd.k), "-", color="C3", lw=2.2, label=fit)
         pick = np.unique(np.linspace(0, d.size - 1, ERROR_BARS).astype(int))
         pick = pick[cols["count"][pick] > 0]
         a1.loglog(d, cols["cum_number_per_m2"], "-", color="C0", lw=1.2, label="catalogue")

@@ -142,8 +142,7 @@ def _scene_pages(catalog: Path, out: Path, env: "html.Pages", due: list[dict], p
         for i in range(0, len(due), BATCH):
             batch = due[i:i + BATCH]
             ids = [s["scene_id"] for s in batch]
-            details = content.scene_details(catalog, ids)
-            rocks = content.scene_rocks(catalog, ids)
+            details, rocks = content.scene_pages(catalog, ids)
             (out / "pictures").mkdir(exist_ok=True)
             (out / "thumbs").mkdir(exist_ok=True)
             tasks = {}
@@ -198,9 +197,6 @@ def _sfd_pages(catalog: Path, out: Path, env: "html.Pages", scenes: list[dict], 
                summary: ReportSummary) -> dict[str, str]:
     """Write the size-frequency pages (overall and per site) whose scenes changed;
     return the groups' digests."""
-    from rockcat.catalog.sfd import from_catalog
-    from rockcat.catalog.sfd_plot import caption, plot
-
     area = [s for s in scenes if s["status"] == "ok" and s["imaged_area_m2"]]
     sites: dict[tuple, list[dict]] = defaultdict(list)
     for s in area:
@@ -209,45 +205,55 @@ def _sfd_pages(catalog: Path, out: Path, env: "html.Pages", scenes: list[dict], 
     rows = []
     sfd_dir = out / "sfd"
     sfd_dir.mkdir(exist_ok=True)
-    overall, overall_error = None, "no ok rover scene has an imaged area"
     for (mission, site), members in sorted(sites.items(), key=lambda kv: (str(kv[0][0]), kv[0][1] or -1)):
         label = f"{mission or 'no mission'} site {site if site is not None else '(none)'}"
         name = "site-" + scene_key(f"{mission}-{site}")
-        digests[name] = dig = _group_digest(members)
-        cond = (f"mission = '{str(mission).replace(chr(39), chr(39) * 2)}'" if mission is not None
-                else "mission IS NULL") + (f" AND site = {int(site)}" if site is not None else " AND site IS NULL")
-        meta_path = sfd_dir / f"{name}.json"
-        if old.get(name) != dig or not meta_path.exists():
-            try:
-                sfd = from_catalog(catalog, where=cond)
-            except RockcatError as e:
-                _write_text(meta_path, json.dumps({"error": str(e)}))
-                continue
-            plot(sfd, sfd_dir / f"{name}.png", title=f"Size-frequency distribution: {label}")
-            sfd.write_csv(sfd_dir / f"{name}.csv")
-            meta = html.sfd_facts(sfd) | {"caption": caption(sfd)}
-            _write_text(meta_path, json.dumps(meta))
-            _write_text(sfd_dir / f"{name}.html", env.sfd_group(label, name, meta, members))
-            summary.sfd_pages_written += 1
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        digests[name] = _group_digest(members)
+        cond = (f"mission = {_sql_text(mission)}" if mission is not None else "mission IS NULL") + (
+            f" AND site = {int(site)}" if site is not None else " AND site IS NULL")
+        meta, due = _sfd_figure(catalog, sfd_dir, name, cond, label, old.get(name) != digests[name], summary)
         if "error" not in meta:
+            if due:
+                _write_text(sfd_dir / f"{name}.html", env.sfd_group(label, name, meta, members))
             rows.append({"label": label, "file": f"{name}.html", "scenes": len(members), **meta})
-    digests["all"] = dig = _group_digest(area)
+    digests["all"] = _group_digest(area)
+    overall, overall_error = None, "no ok rover scene has an imaged area"
     if area:
-        meta_path = sfd_dir / "all.json"
-        if old.get("all") != dig or not meta_path.exists():
-            try:
-                sfd = from_catalog(catalog)
-                plot(sfd, sfd_dir / "all.png", title="Size-frequency distribution: all rover scenes")
-                sfd.write_csv(sfd_dir / "all.csv")
-                _write_text(meta_path, json.dumps(html.sfd_facts(sfd) | {"caption": caption(sfd)}))
-                summary.sfd_pages_written += 1
-            except RockcatError as e:
-                _write_text(meta_path, json.dumps({"error": str(e)}))
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        meta, _ = _sfd_figure(catalog, sfd_dir, "all", None, "all rover scenes", old.get("all") != digests["all"],
+                              summary)
         overall, overall_error = (None, meta["error"]) if "error" in meta else (meta, "")
     _write_text(sfd_dir / "index.html", env.sfd_index(overall, overall_error, rows))
     return digests
+
+
+def _sql_text(value: object) -> str:
+    """Return ``value`` as an SQL string literal."""
+    return "'" + str(value).replace("'", "''") + "'"
+
+
+def _sfd_figure(catalog: Path, sfd_dir: Path, name: str, where: str | None, label: str, changed: bool,
+                summary: ReportSummary) -> tuple[dict, bool]:
+    """Return the figures of SFD ``name`` (``sfd_facts`` and its caption, or its one-line
+    error) and whether they were computed now: when its scenes ``changed`` or it was
+    never written, the SFD of the scenes ``where`` selects is computed and its PNG, CSV
+    and JSON written; otherwise the JSON written before is read."""
+    from rockcat.catalog.sfd import from_catalog
+    from rockcat.catalog.sfd_plot import caption, plot
+
+    meta_path = sfd_dir / f"{name}.json"
+    if not changed and meta_path.exists():
+        return json.loads(meta_path.read_text(encoding="utf-8")), False
+    try:
+        sfd = from_catalog(catalog, where=where)
+    except RockcatError as e:
+        meta = {"error": str(e)}
+    else:
+        plot(sfd, sfd_dir / f"{name}.png", title=f"Size-frequency distribution: {label}")
+        sfd.write_csv(sfd_dir / f"{name}.csv")
+        meta = html.sfd_facts(sfd) | {"caption": caption(sfd)}
+        summary.sfd_pages_written += 1
+    _write_text(meta_path, json.dumps(meta))
+    return meta, True
 
 
 def _tof_page(catalog: Path, out: Path, env: "html.Pages", scenes: list[dict]) -> None:

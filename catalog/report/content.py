@@ -74,32 +74,21 @@ def _selected(con, table: str, ids: list[str], columns: str) -> pa.Table:
         con.unregister("_wanted")
 
 
-def scene_details(catalog: Path, ids: list[str]) -> dict[str, dict[str, Any]]:
-    """Return the records (``DETAIL_COLUMNS``) of the scenes ``ids``, by scene id."""
+def scene_pages(catalog: Path, ids: list[str]):
+    """Return, for the scenes ``ids``, their records (``DETAIL_COLUMNS``) by scene id and
+    their rocks (every column, ordered by rock id) as pandas DataFrames by scene id (a
+    scene without rocks is absent), read over one connection."""
     if not ids:
-        return {}
+        return {}, {}
     con = connect(catalog)
     try:
-        t = _selected(con, "scenes", ids, ", ".join(DETAIL_COLUMNS))
+        details = _selected(con, "scenes", ids, ", ".join(DETAIL_COLUMNS)).to_pylist()
+        rocks = _selected(con, "rocks", ids, "*").to_pandas()
     finally:
         con.close()
-    return {r["scene_id"]: r for r in t.to_pylist()}
-
-
-def scene_rocks(catalog: Path, ids: list[str]):
-    """Return the rocks of the scenes ``ids`` (every column, ordered by rock id) as
-    pandas DataFrames by scene id; a scene without rocks is absent."""
-    if not ids:
-        return {}
-    con = connect(catalog)
-    try:
-        t = _selected(con, "rocks", ids, "*")
-    finally:
-        con.close()
-    df = t.to_pandas()
-    if df.empty:
-        return {}
-    return {sid: g.sort_values("rock_id").reset_index(drop=True) for sid, g in df.groupby("scene_id", sort=False)}
+    by_scene = {} if rocks.empty else {
+        sid: g.sort_values("rock_id").reset_index(drop=True) for sid, g in rocks.groupby("scene_id", sort=False)}
+    return {r["scene_id"]: r for r in details}, by_scene
 
 
 def digest(record: dict[str, Any], salt: str) -> str:

@@ -13,7 +13,8 @@ faces down; and at the scale of metres they are planes.
 cobbles that make a pile's 0.1 m normals point anywhere. (2) Steep points: normals more
 than ``steep_deg`` from up (vertical, or facing down). (3) Their connected pieces:
 points within ``link_m`` whose normals agree within ``bend_deg`` (so that a roof and the
-brow face below it, meeting at an edge, are two pieces). (4) Planes in each piece (RANSAC: a piece may bend round a corner, a wall into the roof):
+brow face below it, meeting at an edge, are two pieces). (4) Planes in each piece
+(RANSAC: a piece may bend round a corner, a wall into the roof):
 a plane is rock around the pile when it is larger than
 any boulder's face — at least ``min_points`` points spanning ``min_extent_m`` along its
 main direction and ``min_width_m`` across — and flat at that scale (its points within

@@ -49,10 +49,16 @@ def _walls(width: float, h_dp: float, h_drive: float, rng):
     """Return walls(pos, dirs) -> (distance, class, normal) of the rock around the pile."""
     half = width / 2
     # (normal into the open space, offset d of n.p = d, class, in-plane axes for the bumps, validity)
+    def in_drawpoint(p):  # between the opening and the drawpoint's back
+        return (p[:, 1] >= 0) & (p[:, 1] <= DEPTH_M)
+
+    def side(p):  # a side wall: from the floor up to the drawpoint's roof
+        return in_drawpoint(p) & (p[:, 2] >= -h_dp) & (p[:, 2] <= 0)
+
     planes = [
-        (np.array([1.0, 0, 0]), -half, 1, (1, 2), lambda p: (p[:, 1] >= 0) & (p[:, 1] <= DEPTH_M) & (p[:, 2] >= -h_dp) & (p[:, 2] <= 0)),
-        (np.array([-1.0, 0, 0]), -half, 1, (1, 2), lambda p: (p[:, 1] >= 0) & (p[:, 1] <= DEPTH_M) & (p[:, 2] >= -h_dp) & (p[:, 2] <= 0)),
-        (np.array([0, 0, 1.0]), -h_dp, 2, (0, 1), lambda p: (p[:, 1] >= 0) & (p[:, 1] <= DEPTH_M) & (np.abs(p[:, 0]) <= half)),
+        (np.array([1.0, 0, 0]), -half, 1, (1, 2), side),
+        (np.array([-1.0, 0, 0]), -half, 1, (1, 2), side),
+        (np.array([0, 0, 1.0]), -h_dp, 2, (0, 1), lambda p: in_drawpoint(p) & (np.abs(p[:, 0]) <= half)),
         (np.array([0, 0, 1.0]), -h_drive, 2, (0, 1), lambda p: (p[:, 1] < 0) & (p[:, 1] > -15)),
         (np.array([0, -1.0, 0]), 0.0, 3, (0, 2), lambda p: ((np.abs(p[:, 0]) >= half) | (p[:, 2] < -h_dp))
          & (p[:, 2] >= -h_drive) & (p[:, 2] <= 0)),
