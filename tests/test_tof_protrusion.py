@@ -3,7 +3,7 @@
 import numpy as np
 from scipy.spatial import cKDTree
 
-from rockcat.plugins.tof.classify import protrusion
+from rockcat.plugins.tof.classify import protrusion, within
 
 
 def _plane_with_dome(height: float, radius: float = 0.25, tilt: float = 0.3, neighbour: float = 0.0):
@@ -28,29 +28,29 @@ def _plane_with_dome(height: float, radius: float = 0.25, tilt: float = 0.3, nei
 
 def test_a_boulder_rises_by_its_height_a_cobble_bump_does_not():
     pts, members, up = _plane_with_dome(0.2)
-    rise = protrusion(pts, members, cKDTree(pts), 0.15, up)
+    rise = protrusion(pts, members, 0.15, up)
     assert 0.15 < rise <= 0.2  # 95th percentile of a 0.2 m dome
     pts, members, up = _plane_with_dome(0.05)
-    assert protrusion(pts, members, cKDTree(pts), 0.15, up) < 0.06
+    assert protrusion(pts, members, 0.15, up) < 0.06
 
 
 def test_a_taller_neighbour_in_the_ring_does_not_lift_the_pile_plane():
     pts, members, up = _plane_with_dome(0.2, neighbour=0.3)
-    rise = protrusion(pts, members, cKDTree(pts), 0.15, up)
+    rise = protrusion(pts, members, 0.15, up)
     assert 0.18 < rise <= 0.2  # refitted under the ring: the neighbour left out (one fit: 0.154 m)
 
 
 def test_the_normal_is_turned_up_whatever_the_svd_sign():
     pts, members, up = _plane_with_dome(0.2)
-    a = protrusion(pts, members, cKDTree(pts), 0.15, up)
-    b = protrusion(pts[::-1].copy(), len(pts) - 1 - members, cKDTree(pts[::-1].copy()), 0.15, up)
+    a = protrusion(pts, members, 0.15, up)
+    b = protrusion(pts[::-1].copy(), len(pts) - 1 - members, 0.15, up)
     assert a > 0 and abs(a - b) < 1e-9
 
 
 def test_no_ring_no_verdict():
     pts, members, up = _plane_with_dome(0.2)
     only = pts[members]
-    assert np.isnan(protrusion(only, np.arange(len(only)), cKDTree(only), 0.15, up))
+    assert np.isnan(protrusion(only, np.arange(len(only)), 0.15, up))
 
 
 def test_a_ring_of_a_few_points_gives_no_verdict():
@@ -66,9 +66,9 @@ def test_a_ring_of_a_few_points_gives_no_verdict():
     m = np.flatnonzero(inside[keep])
     n_ring = int(sliver.sum())
     assert 10 <= n_ring < 30
-    assert np.isnan(protrusion(sub, m, cKDTree(sub), 0.15, up))
-    assert np.isnan(protrusion(sub, m, cKDTree(sub), 0.15, up, wide_ring_m=0.3))  # nothing farther out
-    assert np.isfinite(protrusion(sub, m, cKDTree(sub), 0.15, up, min_ring_points=10))
+    assert np.isnan(protrusion(sub, m, 0.15, up))
+    assert np.isnan(protrusion(sub, m, 0.15, up, wide_ring_m=0.3))  # nothing farther out
+    assert np.isfinite(protrusion(sub, m, 0.15, up, min_ring_points=10))
 
 
 def test_a_sparse_ring_is_widened_to_the_pile_beyond():
@@ -82,9 +82,8 @@ def test_a_sparse_ring_is_widened_to_the_pile_beyond():
     planar = np.linalg.norm((pts - c) - np.outer((pts - c) @ up, up), axis=1)
     keep = np.flatnonzero(inside | (planar > 0.25 + 0.17))  # a gap from 0.25 to 0.42 m
     sub, m = pts[keep], np.flatnonzero(inside[keep])
-    tree = cKDTree(sub)
-    assert np.isnan(protrusion(sub, m, tree, 0.15, up))  # within 0.15 m: no ring
-    rise = protrusion(sub, m, tree, 0.15, up, wide_ring_m=0.3)
+    assert np.isnan(protrusion(sub, m, 0.15, up))  # within 0.15 m: no ring
+    rise = protrusion(sub, m, 0.15, up, wide_ring_m=0.3)
     assert 0.15 < rise <= 0.2  # the 0.2 m dome over the plane beyond the gap
 
 
@@ -151,13 +150,13 @@ def test_a_ring_cut_by_the_frame_keeps_the_piles_up():
     ring = np.setdiff1d(np.unique(np.concatenate(tree.query_ball_point(pts[members], 0.15))), members)
     assert ring_sectors(pts[ring] - pts[members].mean(axis=0), up) < 6  # a patch on one side
     # fitted freely, the ramp's tilt is carried under the dome and hides a quarter of it
-    assert protrusion(pts, members, tree, 0.15, up) < 0.8 * 0.3
+    assert protrusion(pts, members, 0.15, up) < 0.8 * 0.3
     # at the border the plane keeps up as its normal: the dome's 0.3 m, measured from
     # the lower envelope of the patch (the ramp falls 7.5 cm across it)
-    assert 0.28 < protrusion(pts, members, tree, 0.15, up, at_border=True) < 0.36
+    assert 0.28 < protrusion(pts, members, 0.15, up, at_border=True) < 0.36
     # a full ring is fitted freely even at the border (a tilted pile stays tilted)
     pts, members, up = _plane_with_dome(0.2)
-    assert protrusion(pts, members, cKDTree(pts), 0.15, up, at_border=True) == protrusion(pts, members, cKDTree(pts), 0.15, up)
+    assert protrusion(pts, members, 0.15, up, at_border=True) == protrusion(pts, members, 0.15, up)
 
 
 
@@ -178,3 +177,13 @@ def test_the_pile_plane_is_a_height_plane_even_on_a_thin_band():
     c = np.column_stack([x, y, z]).mean(axis=0)
     _, _, vt = np.linalg.svd(np.column_stack([x, y, z]) - c, full_matrices=False)
     assert abs(vt[2] @ np.array([0.0, 0.0, 1.0])) < 0.5  # the PCA normal: more than 60 deg off
+
+
+def test_within_is_the_union_of_ball_queries():
+    """``within`` returns exactly what one ball query per member returns (inclusive
+    radius, sorted), on a random cloud with members spread over it."""
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(-1.0, 1.0, (4000, 3))
+    for members in (np.arange(0, 4000, 97), np.flatnonzero(np.linalg.norm(pts, axis=1) < 0.3), np.array([7])):
+        ref = np.unique(np.concatenate(cKDTree(pts).query_ball_point(pts[members], 0.12)))
+        assert np.array_equal(within(pts, members, 0.12), ref)

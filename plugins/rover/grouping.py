@@ -43,9 +43,8 @@ import numpy as np
 from scipy import ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from skimage.measure import regionprops
 
-from rockcat.plugins.rover.regions import relabel_sequential
+from rockcat.plugins.rover.regions import relabel_sequential, solidity
 
 
 def boundary_strength(seg: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -199,13 +198,14 @@ def group_rocks(
     # 5. rocks are compact: drop components whose footprint is far from convex
     out = relabel_sequential(lab[seg].astype(np.int32))
     k = int(out.max())
-    keep = np.zeros(k + 1, bool)
-    for rp in regionprops(out):
-        keep[rp.label] = rp.solidity >= min_solidity
+    keep = solidity(out) >= min_solidity
+    keep[0] = False
     # a component that is compact only without its dark part keeps the lit part alone
     lit = np.where(plain[seg], out, 0)
     keep_lit = np.zeros(k + 1, bool)
-    for rp in regionprops(lit):
-        keep_lit[rp.label] = not keep[rp.label] and rp.solidity >= min_solidity
+    lit_solid = solidity(lit)
+    keep_lit[:lit_solid.size] = lit_solid >= min_solidity
+    keep_lit &= ~keep
+    keep_lit[0] = False
     out = np.where(keep[out] | (keep_lit[out] & plain[seg]), out, 0)
     return relabel_sequential(out.astype(np.int32))

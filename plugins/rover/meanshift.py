@@ -38,14 +38,15 @@ _BASIN = 0.5  # EDISON's TC_DIST_FACTOR: squared normalised range distance for t
 STRIP_ROWS = 32  # rows per parallel strip (fixed: results do not depend on the thread count)
 
 
-# reassoc lets the range test's sums vectorise; they add integers (pixel columns and
-# 8-bit grey levels) in float64, exactly in any order, so the output is unchanged
-@nb.njit(cache=True, nogil=True, fastmath={"reassoc"})
+@nb.njit(cache=True, nogil=True)
 def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
-    """Sums of row, column, grey and count over the joint window at (yr, yc, yv).
+    """Sums of row, column, grey and count over the joint window at (yr, yc, yv) of the
+    8-bit image ``img``.
 
-    The spatial disc is walked as one exact column interval per row, so the inner
-    loop only tests the range condition (branch-free; LLVM vectorises it).
+    The spatial disc is walked as one exact column interval per row and the range
+    window is one exact interval of grey levels, so the inner loop adds integers only
+    (branch-free; LLVM vectorises it). Sums of integers are exact in any order, so the
+    result is the float64 sum of the same pixels.
     """
     h, w = img.shape
     ir = int(yr + 0.5)
@@ -54,9 +55,21 @@ def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
     hi_r = min(ir + ihs, h - 1)
     lo_c = max(ic - ihs, 0)
     hi_c = min(ic + ihs, w - 1)
-    sr = 0.0
-    sc = 0.0
-    sv = 0.0
+    # the grey levels in the range window, as an integer interval (exact: the same test)
+    r = np.sqrt(lim2)
+    vlo = int(np.ceil(yv - r))
+    while (vlo - yv) * (vlo - yv) >= lim2 and vlo <= 255:
+        vlo += 1
+    while (vlo - 1 - yv) * (vlo - 1 - yv) < lim2:
+        vlo -= 1
+    vhi = int(np.floor(yv + r))
+    while vhi >= vlo and (vhi - yv) * (vhi - yv) >= lim2:
+        vhi -= 1
+    while (vhi + 1 - yv) * (vhi + 1 - yv) < lim2:
+        vhi += 1
+    sr = 0
+    sc = 0
+    sv = 0
     n = 0
     for i in range(lo_r, hi_r + 1):
         dr = i - yr
@@ -74,21 +87,20 @@ def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
             jhi -= 1
         while jhi + 1 <= hi_c and dr2 + (jhi + 1 - yc) * (jhi + 1 - yc) < hs2:
             jhi += 1
-        rc = 0.0
-        rv = 0.0
+        rc = 0
+        rv = 0
         rn = 0
         for j in range(jlo, jhi + 1):
-            v = img[i, j]
-            d = v - yv
-            m = d * d < lim2
+            v = np.int32(img[i, j])
+            m = np.int32((v >= vlo) & (v <= vhi))
             rn += m
-            rc += j if m else 0
-            rv += v if m else 0.0
+            rc += j * m
+            rv += v * m
         n += rn
         sr += i * rn
         sc += rc
         sv += rv
-    return sr, sc, sv, n
+    return float(sr), float(sc), float(sv), n
 
 
 @nb.njit(cache=True, nogil=True)
@@ -351,7 +363,9 @@ def mean_shift_filter(img8: np.ndarray, spatial_radius: float = 7.0, range_radiu
     basin-of-attraction shortcuts only use modes found inside the strip, so the result
     depends neither on thread timing nor on the number of threads.
     """
-    img = np.ascontiguousarray(img8, dtype=np.float32)
+    if img8.dtype != np.uint8:
+        raise TypeError(f"mean shift needs an 8-bit image (uint8), got {img8.dtype}")
+    img = np.ascontiguousarray(img8)
     strips = max(1, -(-img.shape[0] // STRIP_ROWS))
     return _filter(img, float(spatial_radius), float(range_radius), bool(speedup), bool(bright_quirk), strips)
 
@@ -383,8 +397,21 @@ def segment(img8: np.ndarray, spatial_radius: float = 7.0, range_radius: float =
     return _raster_order(region.astype(np.int32)[labels])
 
 
+@nb.njit(cache=True)
+def first_seen_order(flat, size, start, skip_zero):
+    """Return a lookup table (int32, ``size`` entries, -1 for values never seen) giving each
+    value of ``flat`` (non-negative integers under ``size``) its rank in raster order of
+    first appearance, counted from ``start``; with ``skip_zero`` 0 keeps -1 (one pass, no sort)."""
+    lut = np.full(size, -1, np.int32)
+    k = start
+    for v in flat:
+        if lut[v] < 0 and not (skip_zero and v == 0):
+            lut[v] = k
+            k += 1
+    return lut
+
+
 def _raster_order(labels: np.ndarray) -> np.ndarray:
+    """Return ``labels`` (0..n-1, every value present) renumbered in raster order of first appearance."""
     flat = labels.ravel()
-    _, first = np.unique(flat, return_index=True)
-    order = np.argsort(np.argsort(first))
-    return order.astype(np.int32)[labels]
+    return first_seen_order(flat, int(flat.max()) + 1, 0, False)[labels]

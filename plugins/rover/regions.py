@@ -6,16 +6,29 @@ import numba as nb
 import numpy as np
 from scipy import ndimage as ndi
 
-from rockcat.plugins.rover.meanshift import _edges, _unique_pairs
+from rockcat.plugins.rover.meanshift import _edges, _unique_pairs, first_seen_order
+
+
+@nb.njit(cache=True)
+def _sums(flat, v, n):
+    """Per label: count, sum and sum of squares of ``v`` (float64, in pixel order: the
+    same sums ``np.bincount`` with weights forms, in one pass)."""
+    size = max(n, flat.max() + 1) if flat.size else n
+    cnt = np.zeros(size)
+    s1 = np.zeros(size)
+    s2 = np.zeros(size)
+    for i in range(flat.size):
+        x = np.float64(v[i])
+        k = flat[i]
+        cnt[k] += 1.0
+        s1[k] += x
+        s2[k] += x * x
+    return cnt, s1, s2
 
 
 def region_stats(labels: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return (count, mean, std) of ``values`` per label ``0..n-1``."""
-    flat = labels.ravel()
-    v = values.ravel().astype(np.float64)
-    cnt = np.bincount(flat, minlength=n).astype(np.float64)
-    s1 = np.bincount(flat, weights=v, minlength=n)
-    s2 = np.bincount(flat, weights=v * v, minlength=n)
+    """Return (count, mean, std) of ``values`` per label ``0..n-1`` (at least ``n`` entries)."""
+    cnt, s1, s2 = _sums(labels.ravel(), values.ravel(), n)
     mean = s1 / np.maximum(cnt, 1)
     std = np.sqrt(np.maximum(s2 / np.maximum(cnt, 1) - mean * mean, 0))
     return cnt, mean, std
@@ -51,12 +64,10 @@ def image_gradient(img8: np.ndarray) -> np.ndarray:
 def relabel_sequential(mask_labels: np.ndarray) -> np.ndarray:
     """Return labels renumbered 1..k in raster order of first pixel (0 stays 0)."""
     flat = mask_labels.ravel()
-    ids, first = np.unique(flat, return_index=True)
-    keep = ids != 0
-    ids, first = ids[keep], first[keep]
-    order = ids[np.argsort(first)]
-    lut = np.zeros(int(flat.max()) + 1 if flat.size else 1, np.int32)
-    lut[order] = np.arange(1, order.size + 1, dtype=np.int32)
+    if flat.size == 0:
+        return np.zeros(mask_labels.shape, np.int32)
+    lut = first_seen_order(flat, int(flat.max()) + 1, 1, True)
+    lut[0] = 0
     return lut[mask_labels]
 
 
@@ -130,4 +141,96 @@ def ring_contrast(seg: np.ndarray, ids: np.ndarray, img: np.ndarray, bg: np.ndar
         out[present] = _ring_contrast(np.ascontiguousarray(seg), ids[present], boxes[present],
                                       np.ascontiguousarray(bg, dtype=np.bool_),
                                       np.ascontiguousarray(img, dtype=np.float64), int(ring_px), int(min_ring))
+    return out
+
+
+@nb.njit(cache=True)
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+@nb.njit(cache=True)
+def _hull(pts):
+    """Convex hull (Andrew's monotone chain) of (x, y) points on the half-pixel lattice
+    (x, y >= -0.5), counter-clockwise, as an (m, 2) array of vertices."""
+    span = 2.0 * pts[:, 1].max() + 2.0
+    order = np.argsort((2.0 * pts[:, 0] + 1.0) * span + (2.0 * pts[:, 1] + 1.0))  # by x, then y (exact)
+    p = pts[order]
+    n = p.shape[0]
+    out = np.empty((2 * n + 1, 2))
+    k = 0
+    for i in range(n):  # lower chain
+        while k >= 2 and _cross(out[k - 2], out[k - 1], p[i]) <= 0:
+            k -= 1
+        out[k] = p[i]
+        k += 1
+    t = k + 1
+    for i in range(n - 2, -1, -1):  # upper chain
+        while k >= t and _cross(out[k - 2], out[k - 1], p[i]) <= 0:
+            k -= 1
+        out[k] = p[i]
+        k += 1
+    return out[:k - 1]
+
+
+@nb.njit(cache=True)
+def _areas(mask):
+    """Return (pixels of ``mask``, pixels whose centres lie in or on the convex hull of the
+    mask's pixels taken as diamonds reaching half a pixel along rows and columns)."""
+    h, w = mask.shape
+    pts = np.empty((6 * h, 2))
+    m = 0
+    area = 0
+    for i in range(h):
+        lo = -1
+        hi = -1
+        for j in range(w):
+            if mask[i, j]:
+                area += 1
+                if lo < 0:
+                    lo = j
+                hi = j
+        if lo >= 0:
+            for q in range(6):  # the row's two end pixels: their left / right and top / bottom tips
+                c = lo if q in (0, 2, 3) else hi
+                pts[m, 0] = c + (-0.5 if q == 0 else 0.5 if q == 1 else 0.0)
+                pts[m, 1] = i + (-0.5 if q in (2, 4) else 0.5 if q in (3, 5) else 0.0)
+                m += 1
+    if area == 0:
+        return 0, 0
+    v = _hull(pts[:m])
+    nv = v.shape[0]
+    inside = 0
+    for i in range(h):
+        xmin = np.inf
+        xmax = -np.inf
+        for e in range(nv):
+            xa, ya = v[e, 0], v[e, 1]
+            xb, yb = v[(e + 1) % nv, 0], v[(e + 1) % nv, 1]
+            if ya == i:
+                xmin = min(xmin, xa)
+                xmax = max(xmax, xa)
+            if (ya - i) * (yb - i) < 0:
+                x = xa + (i - ya) * (xb - xa) / (yb - ya)
+                xmin = min(xmin, x)
+                xmax = max(xmax, x)
+        if xmin <= xmax:
+            j0 = max(int(np.ceil(xmin - 1e-9)), 0)
+            j1 = min(int(np.floor(xmax + 1e-9)), w - 1)
+            if j1 >= j0:
+                inside += j1 - j0 + 1
+    return area, inside
+
+
+def solidity(labels: np.ndarray) -> np.ndarray:
+    """Return each label's solidity (float64, index 0..k; label 0 and absent labels 0): its
+    pixel count over the pixels whose centres lie within the convex hull of its pixels
+    (pixels as diamonds of half a pixel, as ``skimage.measure.regionprops`` counts
+    ``area_convex``)."""
+    k = int(labels.max()) if labels.size else 0
+    out = np.zeros(k + 1)
+    for lab, sl in enumerate(ndi.find_objects(labels), start=1):
+        if sl is not None:
+            area, hull = _areas(labels[sl] == lab)
+            out[lab] = area / hull if hull else 0.0
     return out

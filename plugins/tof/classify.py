@@ -137,7 +137,18 @@ REFITS = 3  # lower-envelope refits of the ring plane, as Di et al. refit the gr
 HALF_RING_SECTORS = 6  # of 12: a ring reaching less than half way round the candidate
 
 
-def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: float, up: np.ndarray,
+def within(pts: np.ndarray, members: np.ndarray, radius: float) -> np.ndarray:
+    """Return the indices (sorted) of ``pts`` within ``radius`` (m, inclusive) of any of
+    ``members``: the points in the members' box grown by ``radius``, tested against a
+    tree of the members alone (a ball query per member would build a Python list each)."""
+    m = pts[members]
+    box = np.all((pts >= m.min(axis=0) - radius) & (pts <= m.max(axis=0) + radius), axis=1)
+    cand = np.flatnonzero(box)
+    d, _ = cKDTree(m).query(pts[cand], k=1, distance_upper_bound=np.nextafter(radius, np.inf))
+    return cand[d <= radius]
+
+
+def protrusion(pts: np.ndarray, members: np.ndarray, ring_m: float, up: np.ndarray,
                at_border: bool = False, min_ring_points: int = 30, wide_ring_m: float = 0.0) -> float:
     """Return how far (m) a candidate's points rise above the pile around it: the 95th
     percentile of their heights above the least-squares height plane of the points
@@ -149,7 +160,7 @@ def protrusion(pts: np.ndarray, members: np.ndarray, tree: cKDTree, ring_m: floa
     inside = np.zeros(len(pts), bool)
     inside[members] = True
     for radius in (ring_m, wide_ring_m) if wide_ring_m > ring_m else (ring_m,):  # a sparse ring is widened once
-        near = np.unique(np.concatenate(tree.query_ball_point(pts[members], radius)))
+        near = within(pts, members, radius)
         ring = pts[near[~inside[near]]]
         if len(ring) >= max(min_ring_points, 10):
             break
@@ -218,9 +229,9 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     crease_nrm = (state["ccrease_normal" if "ccrease_normal" in state else "cnormal"].values.astype(float)
                   if p.max_crease_share > 0 else None)  # the crease normals of tof/preprocess
     link = p.jump_voxels * float(state.attrs.get("coarse_voxel_m", 0.03))
-    tree = cKDTree(cpts) if (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) else None
+    rises = (p.min_protrusion_m > 0 or p.accept_protrusion_m > 0 or p.min_rise_ratio > 0) and len(cpts) > 0
     up = state_attrs.up(state) if "up" in state.attrs else -cpts.mean(axis=0)
-    border = frame_border(state) if tree is not None else None  # only the protrusion test needs it
+    border = frame_border(state) if rises else None  # only the protrusion test needs it
     around = np.zeros(n, bool)
     if p.rock_around and n:
         around, pieces = rock_around(cpts, up)
@@ -241,8 +252,8 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
         if around.any() and around[members].mean() > p.max_rock_around_share:
             continue
         mean_score = float(state["score"].values[si][members].mean())
-        rise = (protrusion(cpts, members, tree, p.ring_m, up, bool(border[members].any()), p.min_ring_points,
-                           p.wide_ring_m) if tree is not None else float("nan"))
+        rise = (protrusion(cpts, members, p.ring_m, up, bool(border[members].any()), p.min_ring_points,
+                           p.wide_ring_m) if rises else float("nan"))
         sigma_pass = mean_score > p.sigma_factor * float(state["pile_score_std"].values[si])
         # a convex candidate standing this far out is a boulder, even nearly flush
         stands_out = p.accept_protrusion_m > 0 and mean_score > 0 and rise >= p.accept_protrusion_m
