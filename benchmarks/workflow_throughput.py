@@ -16,12 +16,18 @@ Generates (once, kept in ``--data``) ``--rover`` 1024 x 1024 FFL + XYZ scenes an
    processing time;
 3. **all scenes through ``rockcat run``** into a fresh catalogue, as a user types it.
 
+4. **the real Navcam frames through ``rockcat run``** (``--navcam``, default
+   ``../shared/data/mer``; skipped, with a line saying so, where absent), with EDISON
+   (``pymeanshift`` in ``.bench/edison``, see the README) segmenting the same 8-bit
+   pictures in the same run: the segment stage inside ``run`` against EDISON, per frame.
+
 Prints scenes per minute, per-kind scene and stage medians read from the catalogue's
 ``scenes.timings`` next to the isolated figures, and the orchestration overhead per
 scene: (wall - fixed cost - summed scene seconds / workers) / scenes, which counts
 Dask scheduling, result transfer, per-scene commits, the progress bar and any worker
 idling at the tail of the run. Targets (issue #31): rover scene <= 4 s median, TOF
-frame <= 1 s median, overhead <= 0.1 s per scene.
+frame <= 1 s median, overhead <= 0.1 s per scene, segment <= 0.33 x EDISON on each
+Navcam frame.
 """
 
 from __future__ import annotations
@@ -37,8 +43,10 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+EDISON = REPO / ".bench" / "edison" / "bin" / "python"
 TARGETS = {"rover": 4.0, "tof": 1.0}
 OVERHEAD_TARGET = 0.1
+EDISON_RATIO_TARGET = 0.33
 
 _ISOLATED = r"""
 import json, sys
@@ -56,7 +64,7 @@ for kind in ("rover", "tof"):
     if len(group) < 2:
         continue
     run_pipeline(group[0], cfg)  # warm-up: compiled kernels loaded, caches filled
-    out[kind] = [run_pipeline(s, cfg)[1] for s in group[1:]]
+    out[kind] = {s.scene_id: run_pipeline(s, cfg)[1] for s in group[1:]}
 print(json.dumps(out))
 """
 
@@ -107,13 +115,49 @@ def _run(archive: Path, catalog: Path, workers: int | None, env: dict[str, str])
     return wall
 
 
-def _scene_times(catalog: Path) -> list[tuple[str, float, dict[str, float]]]:
-    """Return (kind, seconds, timings) of every ok scene of ``catalog`` (``source_kind``
-    image counts as rover: the same pipeline without XYZ)."""
+def _navcam_vs_edison(navcam: Path, base: Path, workers: int | None, env: dict[str, str]) -> None:
+    """Print, per frame of ``navcam``, the segment stage's seconds inside ``rockcat run``
+    and EDISON's on the same 8-bit picture (run here, one after the other)."""
+    import numpy as np
+
+    from rockcat.catalog.query import query
+    from rockcat.config import load_config
+    from rockcat.plugin import sources
+    from rockcat.plugins.rover.segment import SegmentParams, to_8bit
+    from rockcat.scan import scan_roots
+
+    if not navcam.is_dir():
+        print(f"Navcam frames against EDISON: skipped, {navcam} is absent")
+        return
+    if not EDISON.exists():
+        print(f"Navcam frames against EDISON: skipped, no EDISON virtualenv at {EDISON} (benchmarks/README.md)")
+        return
+    _run(navcam, base / "navcam", workers, env)
+    inside = {r["scene_id"]: dict(r["timings"])["segment"] for r in
+              query(base / "navcam", "SELECT scene_id, timings FROM scenes WHERE status = 'ok'").to_pylist()}
+    cfg = load_config(None)
+    print(f"Navcam frames: segment inside rockcat run against EDISON (target <= {EDISON_RATIO_TARGET}):")
+    for scene in sorted(scan_roots([navcam], cfg.enabled_sources()).scenes, key=lambda s: s.scene_id):
+        img = to_8bit(sources()[scene.source].load(scene)["image_dn"].values, SegmentParams())
+        np_in, np_out = base / "edison_in.npy", base / "edison_out.npy"
+        np.save(np_in, img)
+        out = subprocess.run([str(EDISON), str(REPO / "benchmarks" / "_edison_worker.py"), str(np_in), str(np_out)],
+                             capture_output=True, text=True, check=True)
+        edison_s = float(out.stdout.split()[0])
+        mine = inside.get(scene.scene_id, float("nan"))
+        ratio = mine / edison_s
+        print(f"    {scene.meta.get('product_id', scene.scene_id):30s} rockcat {mine:5.2f} s  EDISON {edison_s:6.2f} s  ratio {ratio:.3f} "
+              f"{'MET' if ratio <= EDISON_RATIO_TARGET else 'MISSED'}")
+
+
+def _scene_times(catalog: Path) -> list[tuple[str, str, float, dict[str, float]]]:
+    """Return (kind, scene id, seconds, timings) of every ok scene of ``catalog``
+    (``source_kind`` image counts as rover: the same pipeline without XYZ)."""
     from rockcat.catalog.query import query
 
-    t = query(catalog, "SELECT source_kind AS kind, seconds, timings FROM scenes WHERE status = 'ok'").to_pylist()
-    return [("tof" if r["kind"] == "tof" else "rover", r["seconds"], dict(r["timings"])) for r in t]
+    t = query(catalog, "SELECT source_kind AS kind, scene_id, seconds, timings FROM scenes "
+                       "WHERE status = 'ok'").to_pylist()
+    return [("tof" if r["kind"] == "tof" else "rover", r["scene_id"], r["seconds"], dict(r["timings"])) for r in t]
 
 
 def main() -> int:
@@ -123,6 +167,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=None, help="rockcat run --workers (default: rockcat's)")
     ap.add_argument("--isolated", type=int, default=4, help="scenes of each kind for the isolated peer")
     ap.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "rockcat-throughput")
+    ap.add_argument("--navcam", type=Path, default=REPO.parent / "shared" / "data" / "mer",
+                    help="real Navcam frames to time against EDISON")
     a = ap.parse_args()
     from rockcat.workflows.cluster import default_workers
 
@@ -145,14 +191,23 @@ def main() -> int:
         one = _one_scene_archive(archive, base / "one")
         first = _run(one, base / "cat0", a.workers, env)
         wall1 = _run(one, base / "cat1", a.workers, env)
-        fixed = wall1 - sum(s for _, s, _ in _scene_times(base / "cat1"))
+        fixed = wall1 - sum(s for _, _, s, _ in _scene_times(base / "cat1"))
         # 3. every scene
         wall = _run(archive, base / "cat", a.workers, env)
         rows = _scene_times(base / "cat")
+        _report(a, workers, threads, wall, first, fixed, rows, isolated)
+        # 4. the real Navcam frames against EDISON
+        _navcam_vs_edison(a.navcam, base, a.workers, env)
     finally:
         shutil.rmtree(base / "prefect-home", ignore_errors=True)
+    shutil.rmtree(base, ignore_errors=True)
+    return 0
+
+
+def _report(a, workers: int, threads: int, wall: float, first: float, fixed: float, rows, isolated) -> None:
+    """Print the throughput, the overhead and the per-stage medians against the peer."""
     n = len(rows)
-    busy = sum(s for _, s, _ in rows)
+    busy = sum(s for _, _, s, _ in rows)
     overhead = (wall - fixed - busy / workers) / max(n, 1)
     print(f"rockcat run: {n} scenes ({a.rover} rover, {a.tof} TOF) on {workers} workers x {threads} thread(s), "
           f"wall {wall:.0f} s, {60 * n / wall:.1f} scenes / min")
@@ -162,21 +217,22 @@ def main() -> int:
     print(f"orchestration overhead per scene: {overhead:.3f} s (target <= {OVERHEAD_TARGET} s) "
           f"{'MET' if ok else 'MISSED'}")
     for kind, target in TARGETS.items():
-        mine = [(s, t) for k, s, t in rows if k == kind]
+        mine = {sid: (s, t) for k, sid, s, t in rows if k == kind}
         if not mine:
             continue
-        peer = isolated.get(kind, [])
-        med = _median([s for s, _ in mine])
-        peer_med = _median([sum(t.values()) for t in peer]) if peer else float("nan")
-        print(f"{kind}: scene median {med:.2f} s inside run (target <= {target:g} s) "
-              f"{'MET' if med <= target else 'MISSED'}; isolated {peer_med:.2f} s "
-              f"({len(peer)} scenes, {threads} thread(s)); inside / isolated {med / peer_med:.2f}")
-        for stage in (k for k in mine[0][1] if k != "total"):
-            inside = _median([t.get(stage, 0.0) for _, t in mine])
-            alone = _median([t.get(stage, 0.0) for t in peer]) if peer else float("nan")
-            print(f"    {stage:10s} inside {inside:6.3f} s   isolated {alone:6.3f} s")
-    shutil.rmtree(base, ignore_errors=True)
-    return 0
+        med = _median([s for s, _ in mine.values()])
+        print(f"{kind}: scene median {med:.2f} s inside run over {len(mine)} scenes (target <= {target:g} s) "
+              f"{'MET' if med <= target else 'MISSED'}")
+        peer = {sid: t for sid, t in isolated.get(kind, {}).items() if sid in mine}
+        if not peer:
+            continue
+        inside_same = _median([mine[sid][0] for sid in peer])
+        alone = _median([sum(t.values()) for t in peer.values()])
+        print(f"    the {len(peer)} isolated scenes ({threads} thread(s)): inside run {inside_same:.2f} s, "
+              f"isolated {alone:.2f} s, inside / isolated {inside_same / alone:.2f}")
+        for stage in (k for k in next(iter(peer.values())) if k != "total"):
+            inside = _median([mine[sid][1].get(stage, 0.0) for sid in peer])
+            print(f"    {stage:10s} inside {inside:6.3f} s   isolated {_median([t[stage] for t in peer.values()]):6.3f} s")
 
 
 if __name__ == "__main__":
