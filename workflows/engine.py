@@ -223,7 +223,9 @@ def _run_on_dask(client, scenes: list[Scene], config: PipelineConfig, run_id: st
                              pure=False)
 
     futures = {}
-    for s in scenes:
+    # largest inputs first (Dask runs tasks in submission order): long scenes start early and
+    # short ones fill the last minutes, so no worker idles at the end behind a long scene
+    for s in sorted(scenes, key=lambda s: -sum(s.input_stats[0::2])):
         f = submit(s)
         futures[f.key] = (f, s, 0)
     pending = as_completed([f for f, _, _ in futures.values()])

@@ -39,12 +39,13 @@ STRIP_ROWS = 32  # rows per parallel strip (fixed: results do not depend on the 
 
 
 @nb.njit(cache=True, nogil=True)
-def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
+def _window_sums(img, yr, yc, yv, hs2, lim2, ihs, dc2):
     """Sums of row, column, grey and count over the joint window at (yr, yc, yv) of the
-    8-bit image ``img``.
+    8-bit image ``img`` (``dc2``: scratch for the window's squared column offsets).
 
-    The spatial disc is walked as one exact column interval per row and the range
-    window is one exact interval of grey levels, so the inner loop adds integers only
+    The spatial disc is walked as one exact column interval per row (its squared
+    column offsets computed once per window) and the range window is one exact
+    interval of grey levels, so the inner loop adds integers only
     (branch-free; LLVM vectorises it). Sums of integers are exact in any order, so the
     result is the float64 sum of the same pixels.
     """
@@ -71,22 +72,20 @@ def _window_sums(img, yr, yc, yv, hs2, lim2, ihs):
     sc = 0
     sv = 0
     n = 0
+    for j in range(lo_c, hi_c + 1):
+        dc2[j - lo_c] = (j - yc) * (j - yc)
     for i in range(lo_r, hi_r + 1):
         dr = i - yr
         dr2 = dr * dr
         if dr2 >= hs2:
             continue
-        half = np.sqrt(hs2 - dr2)
-        jlo = max(int(np.ceil(yc - half)), lo_c)
-        while jlo <= hi_c and dr2 + (jlo - yc) * (jlo - yc) >= hs2:
+        # the disc's columns on this row: one interval (the offsets fall, then rise)
+        jlo = lo_c
+        while jlo <= hi_c and dr2 + dc2[jlo - lo_c] >= hs2:
             jlo += 1
-        while jlo - 1 >= lo_c and dr2 + (jlo - 1 - yc) * (jlo - 1 - yc) < hs2:
-            jlo -= 1
-        jhi = min(int(np.floor(yc + half)), hi_c)
-        while jhi >= jlo and dr2 + (jhi - yc) * (jhi - yc) >= hs2:
+        jhi = hi_c
+        while jhi >= jlo and dr2 + dc2[jhi - lo_c] >= hs2:
             jhi -= 1
-        while jhi + 1 <= hi_c and dr2 + (jhi + 1 - yc) * (jhi + 1 - yc) < hs2:
-            jhi += 1
         rc = 0
         rv = 0
         rn = 0
@@ -109,6 +108,7 @@ def _filter_rows(img, hs, hr, r0, r1, speedup, bright, modes, done, visited):
     ihs = int(np.ceil(hs))
     hs2 = hs * hs
     hr2 = hr * hr
+    dc2 = np.empty(2 * ihs + 1)  # squared column offsets of a window (scratch)
     for r in range(r0, r1):
         for c in range(w):
             if done[r, c] != 0:
@@ -132,7 +132,7 @@ def _filter_rows(img, hs, hr, r0, r1, speedup, bright, modes, done, visited):
                             done[ir, ic] = 2  # claimed: takes this trajectory's mode
                 # range window: EDISON doubles range distances above 80 (bright quirk)
                 lim2 = hr2 * 0.25 if (bright and yv > 80.0) else hr2
-                sr, sc, sv, n = _window_sums(img, yr, yc, yv, hs2, lim2, ihs)
+                sr, sc, sv, n = _window_sums(img, yr, yc, yv, hs2, lim2, ihs, dc2)
                 if n == 0:
                     break
                 nr = sr / n
