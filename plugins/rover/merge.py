@@ -497,22 +497,28 @@ def join_across_margin(rocks: np.ndarray, has_xyz: np.ndarray, is_margin: np.nda
     into = np.arange(k + 1)
     if k == 0:
         return into
-    a = np.concatenate([rocks[:, :-1].ravel(), rocks[:-1, :].ravel()]).astype(np.int64)
-    b = np.concatenate([rocks[:, 1:].ravel(), rocks[1:, :].ravel()]).astype(np.int64)
+    # neighbour pairs (horizontal, then vertical) where two different rocks meet: few of
+    # the picture's two million pairs, so they are picked before anything is widened
+    a = np.concatenate([rocks[:, :-1].ravel(), rocks[:-1, :].ravel()])
+    b = np.concatenate([rocks[:, 1:].ravel(), rocks[1:, :].ravel()])
     edge = np.concatenate([(has_xyz[:, :-1] != has_xyz[:, 1:]).ravel(), (has_xyz[:-1, :] != has_xyz[1:, :]).ravel()])
     marg = np.r_[False, np.asarray(is_margin, bool)]
-    sel = (a > 0) & (b > 0) & (a != b) & (marg[a] != marg[b])
-    if not sel.any():
+    meet = np.flatnonzero((a != b) & (a > 0) & (b > 0))
+    meet = meet[marg[a[meet]] != marg[b[meet]]]
+    if meet.size == 0:
         return into
-    m = np.where(marg[a[sel]], a[sel], b[sel])
-    o = np.where(marg[a[sel]], b[sel], a[sel])
+    am, bm = a[meet].astype(np.int64), b[meet].astype(np.int64)
+    m = np.where(marg[am], am, bm)
+    o = np.where(marg[am], bm, am)
     pair, inv = np.unique(m * (k + 1) + o, return_inverse=True)  # (margin rock, other rock) pairs that meet
     total = np.bincount(inv)
-    on_edge = np.bincount(inv, weights=edge[sel])
+    on_edge = np.bincount(inv, weights=edge[meet])
     pm, po = pair // (k + 1), pair % (k + 1)
     # per margin rock, its contacts along the coverage edge with anything (rock or not)
-    em = np.concatenate([np.where(marg[a] & edge, a, 0), np.where(marg[b] & edge, b, 0)])
-    edge_len = np.bincount(em[em > 0], minlength=k + 1)
+    at = np.flatnonzero(edge)
+    ea, eb = a[at], b[at]
+    em = np.concatenate([ea[marg[ea]], eb[marg[eb]]])
+    edge_len = np.bincount(em, minlength=k + 1)
     boxes = ndi.find_objects(rocks)
     order = np.lexsort((po, -on_edge, pm))  # per margin rock, the rock it meets most on the edge first
     best = order[np.r_[True, pm[order][1:] != pm[order][:-1]]]

@@ -142,7 +142,8 @@ def split_touching(comp: np.ndarray, h: np.ndarray, prominence: float, min_px: i
     if n <= 1:
         return [comp]
     lab = watershed(-sub, markers, mask=comp)
-    top = ndi.maximum(sub, lab, index=np.arange(n + 1))
+    top = np.full(n + 1, -np.inf)
+    np.maximum.at(top, lab.ravel(), sub.ravel())  # each basin's peak (every basin holds its marker)
     # saddles: the highest pass between each pair of adjacent basins (4-neighbours)
     saddle: dict[tuple[int, int], float] = {}
     for a, b, ha, hb in ((lab[:, :-1], lab[:, 1:], sub[:, :-1], sub[:, 1:]), (lab[:-1], lab[1:], sub[:-1], sub[1:])):
