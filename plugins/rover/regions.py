@@ -145,38 +145,10 @@ def ring_contrast(seg: np.ndarray, ids: np.ndarray, img: np.ndarray, bg: np.ndar
 
 
 @nb.njit(cache=True)
-def _cross(o, a, b):
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
-@nb.njit(cache=True)
-def _hull(pts):
-    """Convex hull (Andrew's monotone chain) of (x, y) points on the half-pixel lattice
-    (x, y >= -0.5), counter-clockwise, as an (m, 2) array of vertices."""
-    span = 2.0 * pts[:, 1].max() + 2.0
-    order = np.argsort((2.0 * pts[:, 0] + 1.0) * span + (2.0 * pts[:, 1] + 1.0))  # by x, then y (exact)
-    p = pts[order]
-    n = p.shape[0]
-    out = np.empty((2 * n + 1, 2))
-    k = 0
-    for i in range(n):  # lower chain
-        while k >= 2 and _cross(out[k - 2], out[k - 1], p[i]) <= 0:
-            k -= 1
-        out[k] = p[i]
-        k += 1
-    t = k + 1
-    for i in range(n - 2, -1, -1):  # upper chain
-        while k >= t and _cross(out[k - 2], out[k - 1], p[i]) <= 0:
-            k -= 1
-        out[k] = p[i]
-        k += 1
-    return out[:k - 1]
-
-
-@nb.njit(cache=True)
-def _areas(mask):
-    """Return (pixels of ``mask``, pixels whose centres lie in or on the convex hull of the
-    mask's pixels taken as diamonds reaching half a pixel along rows and columns)."""
+def _row_tips(mask):
+    """Return (pixel count, (m, 2) points x, y): the left / right and top / bottom tips of
+    each row's two end pixels, taken as diamonds reaching half a pixel along rows and
+    columns (the hull of a row's end diamonds holds the diamonds between them)."""
     h, w = mask.shape
     pts = np.empty((6 * h, 2))
     m = 0
@@ -191,14 +163,18 @@ def _areas(mask):
                     lo = j
                 hi = j
         if lo >= 0:
-            for q in range(6):  # the row's two end pixels: their left / right and top / bottom tips
+            for q in range(6):
                 c = lo if q in (0, 2, 3) else hi
                 pts[m, 0] = c + (-0.5 if q == 0 else 0.5 if q == 1 else 0.0)
                 pts[m, 1] = i + (-0.5 if q in (2, 4) else 0.5 if q in (3, 5) else 0.0)
                 m += 1
-    if area == 0:
-        return 0, 0
-    v = _hull(pts[:m])
+    return area, pts[:m]
+
+
+@nb.njit(cache=True)
+def _centres_in(v, h, w):
+    """Return how many pixel centres of an ``h`` x ``w`` grid lie in or on the convex
+    polygon ``v`` ((n, 2) vertices x, y in order)."""
     nv = v.shape[0]
     inside = 0
     for i in range(h):
@@ -219,7 +195,7 @@ def _areas(mask):
             j1 = min(int(np.floor(xmax + 1e-9)), w - 1)
             if j1 >= j0:
                 inside += j1 - j0 + 1
-    return area, inside
+    return inside
 
 
 def solidity(labels: np.ndarray) -> np.ndarray:
@@ -227,10 +203,14 @@ def solidity(labels: np.ndarray) -> np.ndarray:
     pixel count over the pixels whose centres lie within the convex hull of its pixels
     (pixels as diamonds of half a pixel, as ``skimage.measure.regionprops`` counts
     ``area_convex``)."""
+    from scipy.spatial import ConvexHull
+
     k = int(labels.max()) if labels.size else 0
     out = np.zeros(k + 1)
     for lab, sl in enumerate(ndi.find_objects(labels), start=1):
         if sl is not None:
-            area, hull = _areas(labels[sl] == lab)
-            out[lab] = area / hull if hull else 0.0
+            mask = labels[sl] == lab
+            area, tips = _row_tips(mask)
+            hull = ConvexHull(tips)  # 2-D: vertices in counter-clockwise order
+            out[lab] = area / _centres_in(tips[hull.vertices], *mask.shape)
     return out
