@@ -137,14 +137,19 @@ REFITS = 3  # lower-envelope refits of the ring plane, as Di et al. refit the gr
 HALF_RING_SECTORS = 6  # of 12: a ring reaching less than half way round the candidate
 
 
-def within(pts: np.ndarray, members: np.ndarray, radius: float) -> np.ndarray:
-    """Return the indices (sorted) of ``pts`` within ``radius`` (m, inclusive) of any of
-    ``members``: the points in the members' box grown by ``radius``, tested against a
-    tree of the members alone (a ball query per member would build a Python list each)."""
+def member_distances(pts: np.ndarray, members: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (indices, sorted, of the points of ``pts`` in the members' box grown by
+    ``radius``; their distance to the nearest of ``members``, m, inf beyond ``radius``),
+    from one tree of the members alone (a ball query per member builds a Python list each)."""
     m = pts[members]
-    box = np.all((pts >= m.min(axis=0) - radius) & (pts <= m.max(axis=0) + radius), axis=1)
-    cand = np.flatnonzero(box)
+    cand = np.flatnonzero(np.all((pts >= m.min(axis=0) - radius) & (pts <= m.max(axis=0) + radius), axis=1))
     d, _ = cKDTree(m).query(pts[cand], k=1, distance_upper_bound=np.nextafter(radius, np.inf))
+    return cand, d
+
+
+def within(pts: np.ndarray, members: np.ndarray, radius: float) -> np.ndarray:
+    """Return the indices (sorted) of ``pts`` within ``radius`` (m, inclusive) of any of ``members``."""
+    cand, d = member_distances(pts, members, radius)
     return cand[d <= radius]
 
 
@@ -159,8 +164,10 @@ def protrusion(pts: np.ndarray, members: np.ndarray, ring_m: float, up: np.ndarr
     less than half way round it keeps ``up`` as the plane's normal."""
     inside = np.zeros(len(pts), bool)
     inside[members] = True
-    for radius in (ring_m, wide_ring_m) if wide_ring_m > ring_m else (ring_m,):  # a sparse ring is widened once
-        near = within(pts, members, radius)
+    radii = (ring_m, wide_ring_m) if wide_ring_m > ring_m else (ring_m,)  # a sparse ring is widened once
+    cand, dist = member_distances(pts, members, radii[-1])  # one query serves both rings
+    for radius in radii:
+        near = cand[dist <= radius]
         ring = pts[near[~inside[near]]]
         if len(ring) >= max(min_ring_points, 10):
             break
