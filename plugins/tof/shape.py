@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
+from scipy import ndimage as ndi
 from scipy import sparse
 from scipy.spatial import ConvexHull, QhullError
 
@@ -52,6 +53,8 @@ class ShapeParams:
     max_passes: int = field(default=50, metadata={"help": "face growth passes at most"})
     min_flatness: float = field(default=0.25, metadata={"help": "undo an extension leaving the boulder flatter (0: off)"})
     mirror_hidden: bool = field(default=True, metadata={"help": "dimensions: complete the unseen back by mirroring"})
+    occlusion_jump_m: float = field(default=0.05, metadata={"help": "occlusion: a pixel beside the outline this much nearer hides part of it (m)"})
+    occluded_min_share: float = field(default=0.2, metadata={"help": "occlusion: a boulder is partly hidden when this share of its outline is"})
 
 
 def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int,
@@ -96,23 +99,76 @@ def principal_dims(P: np.ndarray) -> list[float]:
     return out + [0.0] * (3 - len(out))
 
 
-def completed_dims(P: np.ndarray) -> list[float]:
-    """Return the principal dimensions (m, largest first) of a boulder's exposed solid
-    from its visible points ``P`` (sensor at the origin). Across the line of sight the
-    sensor sees the whole silhouette: its extents along its principal axes (1-99 %
-    ranges of the points projected on the plane perpendicular to the mean line of
-    sight). Along the line of sight it sees the front only: for a blocky fragment the
-    back is about the front's mirror image about the silhouette plane (through the
-    95th percentile of the depths, where the surface turns away), so the depth is twice
-    the visible one — at most the silhouette's longest extent: a face receding along
-    the line of sight (a fragment's top seen at a grazing angle) would otherwise double
-    into a length the rock does not have."""
+DIM_NAMES = ("length_m", "width_m", "height_m")  # the principal dimensions, largest first
+
+
+@dataclass(frozen=True)
+class Dimensions:
+    """A boulder's principal dimensions as measured from one viewpoint."""
+
+    dims: list[float]  # metres, largest first (length, width, height)
+    depth_dimension: str  # which of DIM_NAMES lies along the line of sight
+    depth_seen_m: float  # the visible extent along the line of sight: a lower bound of that dimension
+
+
+def completed_dims(P: np.ndarray) -> Dimensions:
+    """Return the principal dimensions of a boulder's exposed solid from its visible
+    points ``P`` (sensor at the origin). Across the line of sight the sensor sees the
+    whole silhouette: its extents along its principal axes (1-99 % ranges of the points
+    projected on the plane perpendicular to the mean line of sight). Along the line of
+    sight it sees the front only: for a blocky fragment the back is about the front's
+    mirror image about the silhouette plane (through the 95th percentile of the depths,
+    where the surface turns away), so the depth is twice the visible one — at most the
+    silhouette's longest extent: a face receding along the line of sight (a fragment's
+    top seen at a grazing angle) would otherwise double into a length the rock does not
+    have."""
     v = P.mean(axis=0)
     v = v / np.linalg.norm(v)
     d = P @ v
     across = principal_dims(P - np.outer(d, v))[:2]
-    depth = min(2.0 * float(np.percentile(d, 95) - np.percentile(d, 1)), across[0])
-    return sorted([depth, *across], reverse=True)
+    seen = float(np.percentile(d, 95) - np.percentile(d, 1))
+    depth = min(2.0 * seen, across[0])
+    dims = sorted([depth, *across], reverse=True)
+    return Dimensions(dims, DIM_NAMES[dims.index(depth)], seen)
+
+
+def visible_dims(P: np.ndarray) -> Dimensions:
+    """Return the principal dimensions of the visible points ``P`` themselves
+    (:func:`principal_dims`, sensor at the origin), the one along the line of sight
+    being the principal axis nearest the mean line of sight."""
+    c = P.mean(axis=0)
+    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
+    proj = (P - c) @ vt.T
+    ext = (np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)).tolist()
+    k = int(np.argmax(np.abs(vt @ (c / np.linalg.norm(c)))))
+    dims = sorted(ext, reverse=True)
+    return Dimensions(dims, DIM_NAMES[dims.index(ext[k])], float(ext[k]))
+
+
+def occluded_share(range_img: np.ndarray, mask: np.ndarray, jump_m: float) -> float:
+    """Return the share of the pixels just outside a boulder (``mask``; those of its
+    outline's 8-neighbours that have a range) lying nearer the sensor by more than
+    ``jump_m`` than every boulder pixel next to them: the outline where something in
+    front hides part of the boulder. A boulder resting on the pile meets it without a
+    step (the pile's own range changes by a few centimetres a pixel where it is seen
+    obliquely, hence one pixel and not more); flying and mixed pixels at its outline lie
+    between it and what is behind it, never nearer. ``range_img`` in metres (NaN: no
+    return)."""
+    ring = ndi.binary_dilation(mask, structure=np.ones((3, 3), bool)) & ~mask & np.isfinite(range_img)
+    n = int(ring.sum())
+    if n == 0:
+        return 0.0
+    nearest = ndi.minimum_filter(np.where(mask, range_img, np.inf), size=3)
+    return float((ring & (range_img < nearest - jump_m)).sum()) / n
+
+
+def lower_bounds(d: Dimensions, cut: bool, mirrored: bool) -> str:
+    """Return which of the dimensions are lower bounds, joined by commas ("none"): the
+    silhouette's two when part of it is out of view (``cut``: hidden behind something in
+    front, or beyond the frame's border); the depth when it is the visible depth alone
+    (not ``mirrored``)."""
+    out = [n for n in DIM_NAMES if (cut and n != d.depth_dimension) or (not mirrored and n == d.depth_dimension)]
+    return ",".join(out) or "none"
 
 
 def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
@@ -138,15 +194,23 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     cols: dict[str, list] = {c: [] for c in (
         "point_indices", "x_m", "y_m", "z_m", "range_m", "length_m", "width_m", "height_m", "diameter_m",
         "volume_m3", "area_px", "bbox_row_min", "bbox_col_min", "bbox_row_max", "bbox_col_max", "centroid_row",
-        "centroid_col", "boundary_rows", "boundary_cols", "at_image_border", "feature_size_m", "score", "method")}
+        "centroid_col", "boundary_rows", "boundary_cols", "at_image_border", "feature_size_m", "score", "method",
+        "depth_dimension", "depth_seen_m", "occluded", "lower_bounds")}
     # the frame's border: its outer pixels, or an unorganized frame's field-of-view rectangle
     edge = None if height > 1 else view_border(xyz)
+    range_img = None
+    if height > 1:  # an organized frame: what lies beside each boulder in the picture
+        range_img = np.full(height * width, np.nan)
+        range_img[raw] = np.linalg.norm(xyz, axis=1)
+        range_img = range_img.reshape(height, width)
     for b in range(1, k + 1):
         sel = point_label == b
         P = xyz[sel]
         idx = np.sort(raw[sel]).astype(np.int32)
         c = P.mean(axis=0)
-        dims = completed_dims(P) if p.mirror_hidden and len(P) >= 4 else principal_dims(P)
+        mirrored = p.mirror_hidden and len(P) >= 4
+        dm = completed_dims(P) if mirrored else visible_dims(P)
+        dims = dm.dims
         try:
             vol = float(ConvexHull(P).volume) if len(P) >= 4 else float("nan")
         except QhullError:
@@ -156,20 +220,28 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
         mask[rows, cols_] = True
         r0, r1, c0, c1 = rows.min(), rows.max(), cols_.min(), cols_.max()
         br, bc = _boundary(mask[r0:r1 + 1, c0:c1 + 1], 256)
+        border = bool(edge[sel].any()) if edge is not None else bool(r0 == 0 or c0 == 0 or r1 == height - 1 or c1 == width - 1)
+        occluded = None
+        if range_img is not None:
+            a0, a1, b0, b1 = max(r0 - 3, 0), min(r1 + 4, height), max(c0 - 3, 0), min(c1 + 4, width)
+            share = occluded_share(range_img[a0:a1, b0:b1], mask[a0:a1, b0:b1], p.occlusion_jump_m)
+            occluded = share >= p.occluded_min_share
         for name, v in (("point_indices", idx), ("x_m", c[0]), ("y_m", c[1]), ("z_m", c[2]),
                         ("range_m", float(np.linalg.norm(c))), ("length_m", dims[0]), ("width_m", dims[1]),
                         ("height_m", dims[2]), ("diameter_m", dims[1]), ("volume_m3", vol), ("area_px", int(sel.sum())),
                         ("bbox_row_min", int(r0)), ("bbox_col_min", int(c0)), ("bbox_row_max", int(r1)),
                         ("bbox_col_max", int(c1)), ("centroid_row", float(rows.mean())), ("centroid_col", float(cols_.mean())),
                         ("boundary_rows", br + r0), ("boundary_cols", bc + c0),
-                        ("at_image_border", bool(edge[sel].any()) if edge is not None
-                         else bool(r0 == 0 or c0 == 0 or r1 == height - 1 or c1 == width - 1)),
+                        ("at_image_border", border),
+                        ("depth_dimension", dm.depth_dimension), ("depth_seen_m", dm.depth_seen_m),
+                        ("occluded", occluded), ("lower_bounds", lower_bounds(dm, border or bool(occluded), mirrored)),
                         ("feature_size_m", float(state["boulder_size"].values[b - 1])),
                         ("score", float(state["boulder_score"].values[b - 1])), ("method", "oversize")):
             cols[name].append(v)
     out = {}
     for name, vals in cols.items():
-        if name in ("point_indices", "boundary_rows", "boundary_cols", "method"):
+        if name in ("point_indices", "boundary_rows", "boundary_cols", "method", "depth_dimension", "lower_bounds",
+                    "occluded"):
             arr = np.empty(k, dtype=object)
             arr[:] = vals if k else []
         elif name == "at_image_border":
@@ -180,7 +252,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.6", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.7", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices",
               requires=("xyz", "raw_index", "cxyz", "cnormal", "coarse_of_point", "boulder_size", "boulder_score",
                         "attrs.width", "attrs.height"),
@@ -188,4 +260,5 @@ STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.6", params=ShapePara
               provides=("point_label", "point_indices", "method", "area_px", "bbox_row_min", "bbox_col_min",
                         "bbox_row_max", "bbox_col_max", "centroid_row", "centroid_col", "boundary_rows",
                         "boundary_cols", "at_image_border", "x_m", "y_m", "z_m", "range_m", "width_m", "height_m",
-                        "length_m", "diameter_m", "volume_m3", "feature_size_m"))
+                        "length_m", "diameter_m", "volume_m3", "feature_size_m", "depth_dimension", "depth_seen_m",
+                        "occluded", "lower_bounds"))

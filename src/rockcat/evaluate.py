@@ -195,4 +195,12 @@ def format_report(rep: dict) -> str:
     if around:
         lines.append(f"tof: false boulders on walls, roof or brow: {around['false_boulders_on_it']} "
                      f"(in {around['frames']} frames that show them)")
+    for k, v in ((rep.get("tof") or {}).get("dimensions") or {}).items():
+        if v["n"]:
+            lines.append(f"tof: dimensions {k}: median error {v['median_abs_rel_err']:.3f} "
+                         f"(signed {v['median_signed_rel_err']:+.3f}, {v['n']} dimensions)")
+    occ = (rep.get("tof") or {}).get("occlusion")
+    if occ:
+        lines.append(f"tof: flagged occluded: {occ['hidden_flagged']} of {occ['hidden']} partly hidden boulders, "
+                     f"{occ['clear_flagged']} of {occ['clear']} others")
     return "\n".join(lines)

@@ -30,6 +30,7 @@ import numpy as np
 
 from rockcat.tally import Tally
 
+HIDDEN_SHARE = 0.9  # truth: a boulder showing under this share of what it would show alone is partly hidden
 ANY_SIZE = "all detections, any size"
 NO_MOUNDS = "all, dirt mounds not counted"
 CLEAR = "clear view (none of the hard cases)"
@@ -45,6 +46,10 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
     tallies: dict[str, Tally] = {}
     far = f"far (> {far_m:g} m)"
     dim_err: list[float] = []
+    # by what the catalogue says of each dimension: across the line of sight with the whole
+    # outline in view (signed), across with part of it hidden or out of frame (signed), the depth
+    dims_by: dict[str, list[float]] = {"across, outline in view": [], "across, outline cut": [], "depth": []}
+    occlusion = {"hidden_flagged": 0, "hidden": 0, "clear_flagged": 0, "clear": 0}
     mound_reported = mound_total = 0
     around_fp = around_frames = 0  # false positives on the rock around the pile; frames that show it
 
@@ -59,6 +64,10 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
         dets = by_scene.get(sid)
         det_sets = [set(np.asarray(p, int).tolist()) for p in dets.point_indices] if dets is not None else []
         det_dims = [sorted([r.length_m, r.width_m, r.height_m], reverse=True) for r in dets.itertuples()] if dets is not None else []
+        det_depth = [getattr(r, "depth_dimension", None) for r in dets.itertuples()] if dets is not None else []
+        det_occluded = [getattr(r, "occluded", None) for r in dets.itertuples()] if dets is not None else []
+        det_cut = [bool(o is True or r.at_image_border is True) for o, r in zip(det_occluded, dets.itertuples())] \
+            if dets is not None else []
         used: set[int] = set()
         around = set()
         for kind, idx in (t.get("not_pile") or {}).items():
@@ -94,6 +103,16 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                 errs = [abs(a - e) / e for a, e in zip(det_dims[bj], td) if e > 0]
                 dim_err.extend(errs)
                 one.width_err.append(float(np.median(errs)))
+                for name, a, e in zip(("length_m", "width_m", "height_m"), det_dims[bj], td):
+                    if e > 0 and np.isfinite(a):
+                        key = "depth" if name == det_depth[bj] else (
+                            "across, outline cut" if det_cut[bj] else "across, outline in view")
+                        dims_by[key].append((a - e) / e)
+                hidden = bool(b["pixels_alone"]) and b["visible_points"] / b["pixels_alone"] < HIDDEN_SHARE
+                if det_occluded[bj] is not None:
+                    k = "hidden" if hidden else "clear"
+                    occlusion[k] += 1
+                    occlusion[k + "_flagged"] += bool(det_occluded[bj])
             hard = [k for k, is_hard in (
                 ("nearly flush", b["flush"]),
                 ("partly hidden / edge-on", b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5),
@@ -117,6 +136,11 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
             v["fp"], v["precision"], v["f1"] = None, None, None
     out["median_principal_dim_rel_err"] = float(np.median(dim_err)) if dim_err else None
     out["mounds"] = {"total": mound_total, "reported": mound_reported}
+    out["dimensions"] = {k: {"n": len(v), "median_abs_rel_err": float(np.median(np.abs(v))) if v else None,
+                             "median_signed_rel_err": float(np.median(v)) if v else None}
+                         for k, v in dims_by.items()}
+    if occlusion["hidden"] + occlusion["clear"]:
+        out["occlusion"] = occlusion
     if around_frames:
         out["rock_around"] = {"frames": around_frames, "false_boulders_on_it": around_fp}
     return out
