@@ -45,6 +45,7 @@ from rockcat.plugins.sources.capture_json import UNIT_SCALE, read_capture_json
 from rockcat.plugins.sources.ply_header import read_ply_header
 from rockcat.plugin import ScanProblem, Source, scan_guarded
 from rockcat.plugins.tof.axes import CONVENTIONS, forward_axis
+from rockcat.plugins.tof.open3d_threads import open3d
 from rockcat.scene import Scene, hash_files
 
 MAX_POINTS = 20_000_000
@@ -152,7 +153,7 @@ def read_pcd_header(path: Path, wanted_intensity: str | None = None) -> dict:
 def _read_points(path: Path, wanted_intensity: str | None = None) -> tuple[np.ndarray, np.ndarray | None, int, int]:
     """Return xyz (n, 3; the file's units), intensity (n,; None when the frame has no
     intensity field), width, height of a frame."""
-    import open3d as o3d
+    o3d = open3d()
 
     if path.suffix.lower() == ".pcd":
         hdr = read_pcd_header(path, wanted_intensity)

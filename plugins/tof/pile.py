@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rockcat.plugins.tof.open3d_threads import open3d
+
 
 @dataclass(frozen=True)
 class WallParams:
@@ -52,7 +54,7 @@ def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams()
     """Return, for coarse ``points`` (n, 3, sensor frame, m; the sensor at the origin)
     and the pile's ``up``, which points lie on the rock around the pile (bool, n) and the
     pieces found as (kind, points) with kind ``wall``, ``roof`` or ``face``."""
-    import open3d as o3d
+    o3d = open3d()
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree

@@ -46,6 +46,7 @@ from scipy.spatial import cKDTree
 from rockcat.errors import InputError
 from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.neighbours import voxel_grid
+from rockcat.plugins.tof.open3d_threads import open3d
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class PreprocessParams:
 def normals_toward(points: np.ndarray, radius: float, viewpoint: np.ndarray) -> np.ndarray:
     """Return unit normals (Open3D PCA over neighbours within ``radius``), oriented toward
     ``viewpoint``."""
-    import open3d as o3d
+    o3d = open3d()
 
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
     pc.estimate_normals(o3d.geometry.KDTreeSearchParamRadius(radius))
