@@ -51,3 +51,32 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     clear = rep[CLEAR]  # boulder 1 only: boulder 2 is flush and far
     assert (clear["tp"], clear["fn"]) == (1, 0)
     assert clear["precision"] is None and clear["fp"] is None  # a subset of the truth: recall only
+
+
+def test_tof_eval_splits_dimension_errors_by_what_the_catalogue_says_of_them(tmp_path):
+    """Errors of the dimensions across the line of sight (outline in view or cut) and of
+    the completed depth are reported apart, and the occlusion flag is counted against the
+    truth's partly hidden boulders (showing under 90 % of what they would show alone)."""
+    clear = _boulder(1, list(range(0, 100)), [0.6, 0.5, 0.4])
+    hidden = {**_boulder(2, list(range(100, 200)), [0.8, 0.5, 0.4]), "pixels_alone": 200}  # half hidden
+    truth = tmp_path / "truth" / "tof"
+    truth.mkdir(parents=True)
+    (truth / "F.json").write_text(json.dumps({"scene_id": "F", "boulders": [clear, hidden]}))
+    rows = [  # boulder 1 seen whole: across 10 % over, its depth (the height) 50 % short
+            {"point_indices": list(range(0, 100)), "length_m": 0.66, "width_m": 0.55, "height_m": 0.2,
+             "depth_dimension": "height_m", "occluded": False, "at_image_border": False},
+            # boulder 2 behind another: its silhouette 25 % and 20 % short (lower bounds)
+            {"point_indices": list(range(100, 200)), "length_m": 0.6, "width_m": 0.4, "height_m": 0.4,
+             "depth_dimension": "height_m", "occluded": True, "at_image_border": False}]
+    cat = Catalog(tmp_path / "cat")
+    with cat.writer("r1") as wr:
+        wr.commit(scene_row("F", source_kind="tof", image_only=False), rocks_table("F", "r1", rows),
+                  {"source_kind": "tof", "mission": "TOF"})
+    full = evaluate(cat.path, tmp_path / "truth")
+    dims = full["tof"]["dimensions"]
+    in_view, cut, depth = dims["across, outline in view"], dims["across, outline cut"], dims["depth"]
+    assert in_view["n"] == 2 and abs(in_view["median_signed_rel_err"] - 0.1) < 1e-9
+    assert cut["n"] == 2 and abs(cut["median_signed_rel_err"] - (-0.225)) < 1e-9
+    assert depth["n"] == 2 and abs(depth["median_signed_rel_err"] - (-0.25)) < 1e-9  # -0.5 and 0.0
+    assert full["tof"]["occlusion"] == {"hidden_flagged": 1, "hidden": 1, "clear_flagged": 0, "clear": 1}
+    assert "tof: flagged occluded: 1 of 1 partly hidden boulders, 0 of 1 others" in format_report(full)
