@@ -36,6 +36,7 @@ from scipy import ndimage as ndi
 SIGMAS = (1.0, 2.0, 4.0, 8.0, 16.0)
 TILE = 512
 TRUNCATE = 3.0  # Gaussian kernels end at this many sigma
+EDGE_MODE = "nearest"  # beyond the picture's edge: its edge pixels repeated (not mirrored)
 # the widest kernel's reach: the contrast of the largest scale is taken against 4 x its sigma
 HALO = int(TRUNCATE * 4 * SIGMAS[-1])
 MODEL_PATH = Path(__file__).with_name("rock_pixels.npz")
@@ -59,8 +60,12 @@ def n_features() -> int:
 
 
 def _scale_features(g: np.ndarray, s: float) -> list[np.ndarray]:
-    """Return the six features of one scale ``s`` (px of ``g``) as arrays of ``g``'s shape."""
-    kw = {"truncate": TRUNCATE}
+    """Return the six features of one scale ``s`` (px of ``g``) as arrays of ``g``'s shape.
+
+    Beyond the picture's edge the filters see its edge pixels repeated (``nearest``), not
+    its mirror image: mirrored, a brightness ramp toward an edge (a camera's falloff, a
+    slope) becomes a V, which the contrast and blob features read as a rock."""
+    kw = {"truncate": TRUNCATE, "mode": EDGE_MODE}
     gs = ndi.gaussian_filter(g, s, **kw)
     dog = gs - ndi.gaussian_filter(g, 4.0 * s, **kw)
     grad = ndi.gaussian_gradient_magnitude(g, s, **kw) * s
@@ -70,14 +75,14 @@ def _scale_features(g: np.ndarray, s: float) -> list[np.ndarray]:
     hrc = ndi.gaussian_filter(g, s, order=(1, 1), **kw) * s * s
     half = 0.5 * (hrr + hcc)
     disc = np.sqrt(0.25 * (hrr - hcc) ** 2 + hrc * hrc)
-    shadow = ndi.minimum_filter(dog, size=int(4 * s) + 1)
+    shadow = ndi.minimum_filter(dog, size=int(4 * s) + 1, mode=EDGE_MODE)
     return [dog, grad, grain, half + disc, half - disc, shadow]
 
 
 def _halve(a: np.ndarray) -> np.ndarray:
     """Return ``a`` blurred (sigma 0.7 px) and averaged over 2 x 2 blocks (an odd last row
     or column repeated): one octave down, pixel centres where :func:`_double` puts them."""
-    b = ndi.gaussian_filter(a, 0.7, truncate=3.0)
+    b = ndi.gaussian_filter(a, 0.7, truncate=3.0, mode=EDGE_MODE)
     b = np.pad(b, ((0, b.shape[0] % 2), (0, b.shape[1] % 2)), mode="edge")
     return 0.25 * (b[0::2, 0::2] + b[1::2, 0::2] + b[0::2, 1::2] + b[1::2, 1::2])
 
@@ -115,7 +120,8 @@ def features(g: np.ndarray) -> np.ndarray:
             k += 1
         fs = np.stack(_scale_features(levels[k], s / 2 ** k), axis=-1)
         if s == SIGMAS[-1]:
-            fs = np.concatenate([fs, ndi.gaussian_filter(levels[k], 32.0 / 2 ** k, truncate=TRUNCATE)[..., None]], axis=-1)
+            fs = np.concatenate([fs, ndi.gaussian_filter(levels[k], 32.0 / 2 ** k, truncate=TRUNCATE,
+                                                         mode=EDGE_MODE)[..., None]], axis=-1)
         for j in range(k - 1, -1, -1):
             fs = _double(fs)[: shapes[j][0], : shapes[j][1]]
         out[..., col:col + fs.shape[-1]] = fs
@@ -183,7 +189,7 @@ def working_image(grey: np.ndarray, valid: np.ndarray, short_side: int) -> np.nd
     s = working_scale(grey.shape, short_side)
     g = normalise(grey, valid)
     if s < 1.0:
-        g = ndi.zoom(ndi.gaussian_filter(g, 0.5 / s), s, order=1, grid_mode=True, mode="nearest")
+        g = ndi.zoom(ndi.gaussian_filter(g, 0.5 / s, mode=EDGE_MODE), s, order=1, grid_mode=True, mode="nearest")
     return g
 
 
