@@ -88,14 +88,19 @@ def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: floa
     return label
 
 
-def principal_dims(P: np.ndarray) -> list[float]:
-    """Return the extents (m) of points along their principal axes, largest first: the
-    1-99 % range of the projections (an oriented bounding box robust to stray points)."""
+def _principal_extents(P: np.ndarray) -> tuple[np.ndarray, list[float]]:
+    """Return the principal axes of points ``P`` (rows of a 3 x 3 array) and the points'
+    extent along each (m): the 1-99 % range of their projections."""
     c = P.mean(axis=0)
     _, _, vt = np.linalg.svd(P - c, full_matrices=False)
     proj = (P - c) @ vt.T
-    ext = np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)
-    out = sorted(ext.tolist(), reverse=True)
+    return vt, (np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)).tolist()
+
+
+def principal_dims(P: np.ndarray) -> list[float]:
+    """Return the extents (m) of points along their principal axes, largest first: the
+    1-99 % range of the projections (an oriented bounding box robust to stray points)."""
+    out = sorted(_principal_extents(P)[1], reverse=True)
     return out + [0.0] * (3 - len(out))
 
 
@@ -136,10 +141,8 @@ def visible_dims(P: np.ndarray) -> Dimensions:
     """Return the principal dimensions of the visible points ``P`` themselves
     (:func:`principal_dims`, sensor at the origin), the one along the line of sight
     being the principal axis nearest the mean line of sight."""
+    vt, ext = _principal_extents(P)
     c = P.mean(axis=0)
-    _, _, vt = np.linalg.svd(P - c, full_matrices=False)
-    proj = (P - c) @ vt.T
-    ext = (np.percentile(proj, 99, axis=0) - np.percentile(proj, 1, axis=0)).tolist()
     k = int(np.argmax(np.abs(vt @ (c / np.linalg.norm(c)))))
     dims = sorted(ext, reverse=True)
     return Dimensions(dims, DIM_NAMES[dims.index(ext[k])], float(ext[k]))

@@ -63,11 +63,11 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
             continue
         dets = by_scene.get(sid)
         det_sets = [set(np.asarray(p, int).tolist()) for p in dets.point_indices] if dets is not None else []
-        det_dims = [sorted([r.length_m, r.width_m, r.height_m], reverse=True) for r in dets.itertuples()] if dets is not None else []
-        det_depth = [getattr(r, "depth_dimension", None) for r in dets.itertuples()] if dets is not None else []
-        det_occluded = [getattr(r, "occluded", None) for r in dets.itertuples()] if dets is not None else []
-        det_cut = [bool(o is True or r.at_image_border is True) for o, r in zip(det_occluded, dets.itertuples())] \
-            if dets is not None else []
+        rows = list(dets.itertuples()) if dets is not None else []
+        det_dims = [sorted([r.length_m, r.width_m, r.height_m], reverse=True) for r in rows]
+        det_depth = [getattr(r, "depth_dimension", None) for r in rows]
+        det_occluded = [getattr(r, "occluded", None) for r in rows]
+        det_cut = [o is True or r.at_image_border is True for o, r in zip(det_occluded, rows)]
         used: set[int] = set()
         around = set()
         for kind, idx in (t.get("not_pile") or {}).items():
