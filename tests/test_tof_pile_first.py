@@ -91,8 +91,9 @@ def test_without_gravity_s_up_the_rock_around_is_not_searched_for():
 
     pile, wall, roof = drawpoint()
     pts = np.vstack([pile, wall, roof])
-    raw = xr.Dataset({"xyz": (("point", "xyz"), pts), "intensity": (("point",), np.full(len(pts), 1000.0))},
-                     attrs={"up": json.dumps(SENSOR_UP.tolist()), "notes": []})
+    raw = xr.Dataset({"xyz": (("point", "xyz"), pts), "intensity": (("point",), np.full(len(pts), 1000.0)),
+                      "raw_index": (("point",), np.arange(len(pts), dtype=np.int32))},
+                     attrs={"up": json.dumps(SENSOR_UP.tolist()), "notes": [], "width": len(pts), "height": 1})
     p = PreprocessParams(fine_voxel_m=0.03)
     with_pose = preprocess_run(raw.assign_attrs(up_from="pose"), p)
     assert with_pose["not_pile"].values.mean() > 0.3

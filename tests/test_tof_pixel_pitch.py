@@ -4,7 +4,8 @@ drawpoint's 6-8 m an SR4030 pixel spans 2.6-3.5 cm of a 0.4-0.6 m boulder."""
 
 import numpy as np
 
-from rockcat.plugins.tof.shape import completed_dims, pixel_pitch_rad, visible_dims
+from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad
+from rockcat.plugins.tof.shape import completed_dims, visible_dims
 
 WIDTH, HEIGHT, FOV_DEG = 176, 144, 43.6
 

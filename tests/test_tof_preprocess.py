@@ -22,8 +22,9 @@ def _frame():
     intensity[weak] = 100.0
     stray = np.zeros(len(xyz), bool)
     stray[-1] = True
-    state = xr.Dataset({"xyz": (("point", "xyz"), xyz), "intensity": (("point",), intensity)},
-                       attrs={"scene_id": "test"})
+    state = xr.Dataset({"xyz": (("point", "xyz"), xyz), "intensity": (("point",), intensity),
+                        "raw_index": (("point",), np.arange(len(xyz), dtype=np.int32))},
+                       attrs={"scene_id": "test", "width": len(xyz), "height": 1})  # unorganized
     return state, weak, stray
 
 

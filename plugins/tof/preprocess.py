@@ -15,6 +15,11 @@ are weak). That threshold is in the paper's sensor's units (the SR4030's amplitu
 
 A frame without intensity (the source's ``intensity_missing``) keeps every return.
 
+Ours, on by default (``scatter_filter``): returns from no surface — dust, spray, lone
+flying pixels — are dropped on an organized frame's pixel grid (``tof/scatter.py``): a
+return needs ``min_surface_neighbours`` of its 8 neighbours at nearly its range. A
+frame that loses more than a tenth of its returns so says how many in its notes.
+
 A ``fine_voxel_m`` grid keeps voxel centroids; normals come from the
 neighbours within ``normal_radius_m`` (Open3D PCA), points with fewer than
 ``min_neighbours`` lose their normal and are dropped, and normals are turned toward
@@ -59,6 +64,10 @@ from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.neighbours import voxel_grid
 from rockcat.plugins.tof.open3d_threads import open3d
 from rockcat.plugins.tof.pile import pile_mask
+from rockcat.plugins.tof.scatter import surface_returns
+
+SCATTER_NOTE_SHARE = 0.1  # a frame's notes name the returns from no surface when more than this share
+                          # (stray returns and flying pixels at depth edges make 3-8 % of a clear frame)
 
 
 @dataclass(frozen=True)
@@ -75,6 +84,9 @@ class PreprocessParams:
     min_neighbours: int = field(default=5, metadata={"help": "neighbours a point needs for a normal"})
     coarse_voxel_m: float = field(default=0.03, metadata={"help": "second voxel grid (m)"})
     crease_radius_m: float = field(default=0.07, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
+    scatter_filter: bool = field(default=True, metadata={"help": "drop returns from no surface (dust, spray, flying pixels): fewer than min_surface_neighbours of the 8 neighbours within the slope and noise tolerance (tof/scatter.py; organized frames; ours)"})
+    max_incidence_deg: float = field(default=80.0, metadata={"help": "scatter filter: the steepest incidence a surface keeps its neighbours at (deg)"})
+    min_surface_neighbours: int = field(default=1, metadata={"help": "scatter filter: neighbours on the same surface a return needs (1: a lone return is dropped, a flying pixel along a depth edge kept)"})
     rock_around: bool = field(default=True, metadata={"help": "find the rock around the pile (walls, roof, brow: tof/pile.py) before any boulder; no seed, candidate or boulder there (ours)"})
 
 
@@ -108,6 +120,14 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     missing = bool(state.attrs.get("intensity_missing"))  # the source's note says so
     threshold, note = (-np.inf, None) if missing else intensity_threshold(state["intensity"].values, p)
     keep = np.ones(len(xyz), bool) if missing else state["intensity"].values >= threshold
+    if p.scatter_filter:
+        surface, fig = surface_returns(xyz, state["raw_index"].values, int(state.attrs["width"]),
+                                       int(state.attrs["height"]), p.max_incidence_deg, p.min_surface_neighbours)
+        if (~surface).mean() > SCATTER_NOTE_SHARE:
+            state = with_note(state, f"scatter: {int((~surface).sum())} of {len(xyz)} returns lie on no surface "
+                                     f"(dust, spray or flying pixels: fewer than {p.min_surface_neighbours} of 8 "
+                                     f"neighbours within {1000 * fig['tolerance_per_m']:.0f} mm per m of range): dropped")
+        keep &= surface
     if keep.sum() < p.min_neighbours:
         why = ""
         if not missing:
@@ -157,9 +177,9 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m)
 
 
-STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.3", params=PreprocessParams, run=run,
-              doc="intensity filter (500, or relative for other units), 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels, the rock around the pile",
-              requires=("xyz", "intensity"),
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.4", params=PreprocessParams, run=run,
+              doc="intensity filter (500, or relative for other units), returns from no surface dropped, 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels, the rock around the pile",
+              requires=("xyz", "intensity", "raw_index", "attrs.width", "attrs.height"),
               uses=("attrs.intensity_missing", "attrs.up", "attrs.up_from"),
               provides=("cxyz", "cnormal", "ccrease_normal", "cintensity", "not_pile", "coarse_of_point",
                         "attrs.coarse_voxel_m"))

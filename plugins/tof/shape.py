@@ -43,6 +43,7 @@ from rockcat.plugin import Stage
 from rockcat.plugins.rover.shape import _boundary
 from rockcat.plugins.tof.frame_border import view_border
 from rockcat.plugins.tof.neighbours import pairs_within
+from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad, range_image
 
 
 @dataclass(frozen=True)
@@ -57,25 +58,6 @@ class ShapeParams:
     occlusion_jump_m: float = field(default=0.05, metadata={"help": "occlusion: a pixel beside the outline this much nearer hides part of it (m)"})
     occluded_min_share: float = field(default=0.2, metadata={"help": "occlusion: a boulder is partly hidden when this share of its outline is"})
     add_pixel_pitch: bool = field(default=True, metadata={"help": "dimensions across the line of sight: add one pixel's footprint (the outermost points are pixel centres)"})
-
-
-def pixel_pitch_rad(xyz: np.ndarray, raw: np.ndarray, width: int, height: int) -> float:
-    """Return the angle between the rays of neighbouring pixels (radians; the median over
-    horizontally and vertically adjacent pairs of an organized frame), 0 for an
-    unorganized one (no pixel grid to measure)."""
-    if height <= 1 or len(raw) < 2:
-        return 0.0
-    pos = np.full(width * height, -1, np.int64)
-    pos[raw] = np.arange(len(raw))
-    rays = xyz / np.maximum(np.linalg.norm(xyz, axis=1, keepdims=True), 1e-12)
-    grid = pos.reshape(height, width)
-    angles = []
-    for a, b in ((grid[:, :-1], grid[:, 1:]), (grid[:-1, :], grid[1:, :])):
-        ok = (a >= 0) & (b >= 0)
-        dots = np.einsum("ij,ij->i", rays[a[ok]], rays[b[ok]])
-        angles.append(np.arccos(np.clip(dots, -1.0, 1.0)))
-    both = np.concatenate(angles)
-    return float(np.median(both)) if both.size else 0.0
 
 
 def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int,
@@ -232,9 +214,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     range_img = None
     ifov = pixel_pitch_rad(xyz, raw, width, height)
     if height > 1:  # an organized frame: what lies beside each boulder in the picture
-        range_img = np.full(height * width, np.nan)
-        range_img[raw] = np.linalg.norm(xyz, axis=1)
-        range_img = range_img.reshape(height, width)
+        range_img = range_image(xyz, raw, width, height)
     for b in range(1, k + 1):
         sel = point_label == b
         P = xyz[sel]

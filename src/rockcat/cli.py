@@ -229,12 +229,27 @@ def _span(text: str) -> tuple[float, float]:
     return lo, hi
 
 
+def _effects(text: str) -> tuple[str, ...]:
+    from rockcat.synth.tof_site import EFFECTS
+
+    if text in ("none", ""):
+        return ()
+    if text == "all":
+        return EFFECTS
+    names = tuple(t.strip() for t in text.split(","))
+    bad = [n for n in names if n not in EFFECTS]
+    if bad:
+        raise argparse.ArgumentTypeError(f"unknown effect(s) {', '.join(bad)}: use none, all or {','.join(EFFECTS)}")
+    return names
+
+
 def cmd_synth(args) -> int:
     from rockcat.synth.archive import synth
 
     t0 = time.perf_counter()
     given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "noise_scale": args.tof_noise_scale,
-             "distance": args.tof_distance, "intensity_units": args.tof_intensity, "pile": args.tof_pile}
+             "distance": args.tof_distance, "intensity_units": args.tof_intensity, "pile": args.tof_pile,
+             "effects": args.tof_effects}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
                 **{k: v for k, v in given.items() if v is not None})
     dt = time.perf_counter() - t0
@@ -449,6 +464,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the TOF pile: a heap of fines and cobbles with analytic boulders on it (default), a "
                         "muck pile deposited fragment by fragment (0.08-1.2 m), z-buffered: a second renderer, or "
                         "a drawpoint's muck pile with its rough walls, roof and brow in view (truth marks them)")
+    s.add_argument("--tof-effects", type=_effects, default=None, metavar="LIST",
+                   help="site effects on the TOF frames: none, all, or a comma list of wet (dark wet patches, "
+                        "noisier), dust (returns from a dust cloud, dropouts), multipath (ranges long beside "
+                        "walls); default all for drawpoints, none for the open piles")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth or human labels",

@@ -12,6 +12,7 @@ import numpy as np
 from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, render_frame
 from rockcat.synth.tof_drawpoint import SURFACES, render_drawpoint_frame
 from rockcat.synth.tof_fragments import render_fragment_frame
+from rockcat.synth.tof_site import EFFECTS, apply_site_effects
 
 SITES = ("north-pit", "bench-3", "stope-12")
 
@@ -57,18 +58,25 @@ INTENSITY_UNITS = {
 #: pile deposited fragment by fragment and z-buffered (``tof_fragments``), and a
 #: drawpoint with its walls, roof and brow in view (``tof_drawpoint``, held out from tuning).
 PILES = {"heap": render_frame, "fragments": render_fragment_frame, "drawpoint": render_drawpoint_frame}
+#: The site effects (``tof_site``) each pile has unless told otherwise: a drawpoint is wet,
+#: dusty and has walls to bounce light off; the open piles are rendered clean.
+DEFAULT_EFFECTS = {"heap": (), "fragments": (), "drawpoint": EFFECTS}
 
 
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
               noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M,
-              intensity_units: str = "sr4030", pile: str = "heap") -> dict:
+              intensity_units: str = "sr4030", pile: str = "heap", effects: tuple[str, ...] | None = None) -> dict:
     """Render TOF frame ``seed`` of a ``pile`` (``PILES``) into
     ``out/archive/tof/<site>/<timestamp>/`` with truth, on a sensor of ``pixels`` (width,
     height) with ``noise_scale`` x the SR4030-like range noise, its intensity in
-    ``intensity_units`` (``INTENSITY_UNITS``)."""
+    ``intensity_units`` (``INTENSITY_UNITS``), with the site ``effects`` (``tof_site``;
+    None: the pile's ``DEFAULT_EFFECTS``)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(50_000 + seed)
     frame = PILES[pile](seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
+    effects = DEFAULT_EFFECTS[pile] if effects is None else tuple(effects)
+    if effects:
+        frame = apply_site_effects(frame, effects, seed, noise_scale)
     width, height = pixels
     site = SITES[seed % len(SITES)]
     when = datetime(2026, 3, 1, tzinfo=timezone.utc) + timedelta(hours=int(seed) * 7, minutes=int(rng.integers(0, 60)))

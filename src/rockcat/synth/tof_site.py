@@ -1,0 +1,125 @@
+"""What an underground capture has and a clean render lacks: wet rock, dust, multipath.
+
+Applied to a rendered frame (any pile) after the ray cast, with its own random stream,
+so the frame underneath is the same with and without them:
+
+* ``wet``: dark wet patches on the pile and its boulders (water on broken rock, from
+  dust suppression sprays or seepage). Their reflectivity drops to ``WET_DARKENING`` of
+  the dry rock's, so the amplitude drops with it and the range noise rises: a TOF
+  camera's range noise goes as 1 / sqrt(amplitude) when shot noise dominates, so a
+  pixel darkened by f has its noise multiplied by 1 / sqrt(f).
+* ``dust``: one or two clouds of airborne dust between the sensor and the pile (after
+  a blast or while mucking). Inside a cloud some rays return from the dust itself, at
+  the cloud's range, bright because it is near; some return nothing (the beam is
+  scattered away: a dropout). Dust returns are no rock: the truth drops them from every
+  boulder.
+* ``multipath``: light bounced off a wall before it reaches the pile travels farther, so
+  the range of the pile and boulders beside a wall reads long, by up to a few
+  centimetres, fading over half a metre from the wall (the concave corner where a
+  drawpoint's pile meets its side walls).
+
+Mixed pixels at depth edges and stray returns are in every render already
+(``tof._render``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from rockcat.synth.tof import TofFrame, pixel_rays
+
+EFFECTS = ("wet", "dust", "multipath")
+WET_DARKENING = (0.25, 0.5)  # a wet patch's reflectivity over the dry rock's
+WET_SHARE = (0.1, 0.25)  # share of the pile's pixels that are wet
+DUST_RANGE_M = (0.8, 2.5)  # a cloud's distance from the sensor (m)
+DUST_RETURN = (0.05, 0.25)  # chance that a ray through a cloud's core returns from the dust
+DUST_REFLECTIVITY = (0.02, 0.08)  # of the dust, as seen by the sensor (rock = 1)
+MULTIPATH_M = (0.02, 0.05)  # the range bias beside a wall (m) ...
+MULTIPATH_FADE_M = 0.5  # ... fading with the distance from it (m)
+
+
+def base_noise_m(range_m: np.ndarray, noise_scale: float = 1.0) -> np.ndarray:
+    """Return the renderers' range noise sigma (m) at ``range_m`` (``tof._render``)."""
+    return noise_scale * (0.003 + 0.0015 * range_m)
+
+
+def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noise_scale: float = 1.0) -> TofFrame:
+    """Return ``frame`` with ``effects`` (names in ``EFFECTS``) applied in place, its truth
+    updated (dust returns and dropouts belong to no boulder and no surface), and
+    ``info["site_effects"]`` recording what was done."""
+    unknown = set(effects) - set(EFFECTS)
+    if unknown:
+        raise ValueError(f"unknown site effect(s) {sorted(unknown)}; known: {', '.join(EFFECTS)}")
+    rng = np.random.default_rng(70_000 + seed)
+    h, w = frame.intensity.shape
+    xyz = frame.xyz.astype(np.float64)
+    rng_m = np.linalg.norm(xyz, axis=2)  # NaN where no return
+    r_seen = rng_m.copy()
+    dirs = pixel_rays(w, h)  # every renderer's points lie along these rays
+    inten = frame.intensity.astype(np.float64)
+    surface = frame.info.get("surface", np.zeros((h, w), np.int8))
+    inst = frame.instance
+    # pile and boulder returns: no wall, no mixed or stray pixel (those carry instance 0 and
+    # surface 0 too, but lie off the pile's surface: their range is not the pile's)
+    pile = np.isfinite(rng_m) & (surface == 0)
+    record: dict[str, object] = {}
+    if "multipath" in effects:
+        wall = np.isfinite(rng_m) & (surface > 0)
+        if wall.any() and pile.any():
+            d, _ = cKDTree(xyz[wall]).query(xyz[pile], k=1)
+            amp = rng.uniform(*MULTIPATH_M)
+            bias = np.zeros((h, w))
+            bias[pile] = amp * np.exp(-d / MULTIPATH_FADE_M)
+            rng_m = rng_m + bias
+            record["multipath_m"] = round(float(amp), 4)
+    if "wet" in effects:
+        field = ndimage.gaussian_filter(rng.normal(size=(h, w)), sigma=max(w / 30.0, 2.0))
+        share = rng.uniform(*WET_SHARE)
+        wet = pile & (field > np.quantile(field[pile], 1 - share)) if pile.any() else pile
+        f = rng.uniform(*WET_DARKENING)
+        inten = np.where(wet, inten * f, inten)
+        extra = base_noise_m(np.nan_to_num(rng_m), noise_scale) * np.sqrt(1.0 / f - 1.0)
+        rng_m = np.where(wet, rng_m + rng.normal(size=(h, w)) * extra, rng_m)
+        record.update(wet_share=round(float(wet.mean()), 4), wet_darkening=round(float(f), 3))
+    dust = np.zeros((h, w), bool)
+    dropout = np.zeros((h, w), bool)
+    if "dust" in effects:
+        yy, xx = np.mgrid[0:h, 0:w]
+        clouds = []
+        for _ in range(int(rng.integers(1, 3))):
+            cy, cx = rng.uniform(0.15, 0.7) * h, rng.uniform(0.1, 0.9) * w
+            radius = rng.uniform(0.15, 0.3) * w
+            core = rng.uniform(*DUST_RETURN)
+            at = rng.uniform(*DUST_RANGE_M)
+            p = core * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / radius**2)
+            hit = rng.random((h, w)) < p
+            lost = ~hit & (rng.random((h, w)) < 0.5 * p)
+            r_dust = at + rng.normal(scale=0.25, size=(h, w))
+            r_dust = np.maximum(r_dust, 0.3)
+            nearer = hit & ~(rng_m < r_dust)  # a ray already stopped nearer is not reached by this cloud
+            rng_m = np.where(nearer, r_dust, rng_m)
+            inten = np.where(nearer, 1.0e5 * rng.uniform(*DUST_REFLECTIVITY, size=(h, w)) / r_dust**2, inten)
+            dust |= nearer
+            dropout |= lost & ~nearer
+            clouds.append({"range_m": round(float(at), 2), "core_return": round(float(core), 3)})
+        dropout &= ~dust & np.isfinite(r_seen)  # a ray that had no return cannot lose it
+        rng_m = np.where(dropout, np.nan, rng_m)
+        inten = np.where(dropout, 0.0, inten)
+        record.update(dust_clouds=clouds, dust_returns=int(dust.sum()), dropouts=int(dropout.sum()))
+    gone = dust | dropout
+    moved = np.isfinite(rng_m) & ~(rng_m == r_seen)  # the rest keep their points bit for bit
+    frame.xyz = np.where(moved[..., None], dirs * rng_m[..., None], np.where(dropout[..., None], np.nan, xyz))
+    frame.xyz = frame.xyz.astype(np.float32)
+    frame.intensity = np.where(np.isfinite(rng_m), inten, 0.0).astype(np.float32)
+    frame.instance = np.where(gone, 0, inst).astype(inst.dtype)
+    if "surface" in frame.info:
+        frame.info["surface"] = np.where(gone, 0, surface).astype(np.int8)
+    flat = frame.instance.ravel()
+    for b in frame.boulders:
+        idx = np.flatnonzero(flat == b["id"])
+        b["point_indices"], b["visible_points"] = idx.tolist(), int(idx.size)
+    frame.info["site_effects"] = {"effects": list(effects), **record}
+    return frame
+
