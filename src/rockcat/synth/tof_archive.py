@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, render_frame
+from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, TofFrame, render_frame
 from rockcat.synth.tof_drawpoint import SURFACES, render_drawpoint_frame
 from rockcat.synth.tof_fragments import render_fragment_frame
 from rockcat.synth.tof_site import EFFECTS, apply_site_effects
@@ -72,12 +72,22 @@ def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, 
     ``intensity_units`` (``INTENSITY_UNITS``), with the site ``effects`` (``tof_site``;
     None: the pile's ``DEFAULT_EFFECTS``)."""
     t0 = time.perf_counter()
-    rng = np.random.default_rng(50_000 + seed)
     frame = PILES[pile](seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
     effects = DEFAULT_EFFECTS[pile] if effects is None else tuple(effects)
     if effects:
         frame = apply_site_effects(frame, effects, seed, noise_scale)
-    width, height = pixels
+    info = write_frame(out, frame, seed, pile, noise_scale, intensity_units, quicklook)
+    return {**info, "total_s": time.perf_counter() - t0}
+
+
+def write_frame(out: Path, frame: TofFrame, seed: int, pile: str, noise_scale: float = 1.0,
+                intensity_units: str = "sr4030", quicklook: bool = False) -> dict:
+    """Write a rendered ``frame`` as capture ``seed`` (its site and time) under
+    ``out/archive/tof/`` with its truth under ``out/truth/tof/``; return its scene id and
+    boulder count."""
+    out = Path(out)
+    rng = np.random.default_rng(50_000 + seed)
+    height, width = frame.intensity.shape
     site = SITES[seed % len(SITES)]
     when = datetime(2026, 3, 1, tzinfo=timezone.utc) + timedelta(hours=int(seed) * 7, minutes=int(rng.integers(0, 60)))
     stamp = when.strftime("%Y%m%dT%H%M%SZ")
@@ -108,4 +118,4 @@ def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, 
 
         render_cloud(frame.xyz.reshape(-1, 3), frame.instance.ravel(), out / "quicklook" / f"tof_{site}_{stamp}.png",
                      title=f"{scene_id} (truth)")
-    return {"product_id": scene_id, "total_s": time.perf_counter() - t0, "rocks": len(frame.boulders)}
+    return {"product_id": scene_id, "rocks": len(frame.boulders)}

@@ -1,0 +1,77 @@
+"""The hard cases of issue #33, one boulder each on a plain pile face, through the whole
+TOF pipeline (tests/hard_cases.py): what part of it is visible, and the range noise at
+its distance, decide what is found and which dimensions are lower bounds."""
+
+import numpy as np
+import pytest
+
+from rockcat.config import resolve
+from rockcat.plugins.sources import tof
+from rockcat.process import run_pipeline
+from rockcat.scan import list_files
+from tests.hard_cases import boulder, pile_face, sensor_at, write_case
+
+def _run(tmp_path, face, solid, sensor, config=None):
+    """Return (the truth boulder, the detection matching it best, its IoU)."""
+    truth = write_case(tmp_path, 1, face, [solid], *sensor)
+    (scene,) = tof.scan(tmp_path / "archive", list_files(tmp_path / "archive"))
+    state, _ = run_pipeline(scene, resolve(config or {}))
+    tb = truth["boulders"][0]
+    s = set(tb["point_indices"])
+    best, at = 0.0, None
+    for k, p in enumerate(state["point_indices"].values):
+        q = set(np.asarray(p).tolist())
+        iou = len(s & q) / len(s | q)
+        if iou > best:
+            best, at = iou, k
+    det = None if at is None else {v: state[v].values[at] for v in (
+        "length_m", "width_m", "height_m", "occluded", "lower_bounds", "depth_dimension", "range_m")}
+    return tb, det, best
+
+
+@pytest.fixture(scope="module")
+def face():
+    return pile_face()
+
+
+@pytest.mark.slow
+def test_a_nearly_flush_boulder_is_found_by_what_rises(tmp_path, face):
+    """Sunk to 55 % of its height (the eval's "nearly flush": > 45 %), 0.23 m of a 0.8 m
+    boulder shows: its rise over the pile around it, not its score alone, admits it."""
+    tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 1.5, (0.8, 0.7, 0.5), 0.55),
+                        sensor_at(3.0, 2.2, (0, 1.5, -1.0)))
+    assert tb["flush"] and iou >= 0.5 and not det["occluded"]
+
+
+@pytest.mark.slow
+def test_a_boulder_behind_the_crest_is_found_and_its_hidden_part_flagged(tmp_path):
+    """Behind the crest of the pile, the crest hides the boulder's foot: what shows is its
+    top, and the catalogue says the silhouette's dimensions are lower bounds."""
+    crest = pile_face(crest_m=1.2)
+    tb, det, iou = _run(tmp_path, crest, boulder(crest[3], 0.0, 2.05, (0.8, 0.7, 0.6), 0.2),
+                        sensor_at(3.0, 1.6, (0, 1.8, -1.1)))
+    assert tb["visible_points"] < 0.8 * tb["pixels_alone"]  # the crest hides part of it
+    assert iou >= 0.5 and det["occluded"]
+    bounds = det["lower_bounds"].split(",")
+    assert len(bounds) == 2 and det["depth_dimension"] not in bounds
+
+
+@pytest.mark.slow
+def test_a_far_boulder_is_found_at_6_5_m(tmp_path, face):
+    """At 6.5 m an SR4030 pixel spans 2.8 cm and the range noise is 1.3 cm. A 0.7 m
+    boulder there is found. The same boulder at 7.0 or 7.5 m is not: noise on its 0.07 m
+    crease normals reads as creases over 0.2 of it, and the crease test rejects it
+    (docs/quality.md, *TOF drawpoints*: what a test scaled by the noise costs)."""
+    tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 3.0, (0.7, 0.6, 0.45), 0.3),
+                        sensor_at(3.5, 2.2, (0, 3.0, -2.0)))
+    assert tb["range_m"] > 6.3 and iou >= 0.5 and not det["occluded"]
+
+
+@pytest.mark.slow
+def test_a_slab_seen_end_on_is_found(tmp_path, face):
+    """A 1.0 x 0.7 x 0.15 m slab on edge, its length along the line of sight: the sensor
+    sees its end and its top edge, 143 pixels."""
+    end_on = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float)  # own axes -> world y, z, x
+    tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 1.5, (1.0, 0.7, 0.15), 0.3, end_on),
+                        sensor_at(3.0, 2.2, (0, 1.5, -1.0)))
+    assert iou >= 0.5
