@@ -75,3 +75,23 @@ def test_a_slab_seen_end_on_is_found(tmp_path, face):
     tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 1.5, (1.0, 0.7, 0.15), 0.3, end_on),
                         sensor_at(3.0, 2.2, (0, 1.5, -1.0)))
     assert iou >= 0.5
+
+
+@pytest.mark.slow
+def test_the_loaders_bucket_in_view_is_no_boulder(tmp_path):
+    """A drawpoint frame seen from a loader with its bucket across the bottom of the view
+    (4,215 pixels): the bucket's flat steel faces score no oversize, and no detection lies
+    on it."""
+    import json
+
+    from rockcat.synth.tof_archive import write_tof
+
+    write_tof(tmp_path, seed=100004, pile="drawpoint")
+    truth = json.loads(next((tmp_path / "truth" / "tof").glob("*.json")).read_text())
+    bucket = set(truth["not_pile"]["machine"])
+    assert len(bucket) > 1000
+    (scene,) = tof.scan(tmp_path / "archive", list_files(tmp_path / "archive"))
+    state, _ = run_pipeline(scene, resolve({}))
+    assert state.sizes.get("rock", 0) >= 1
+    for idx in state["point_indices"].values:
+        assert len(set(np.asarray(idx).tolist()) & bucket) <= 0.2 * len(idx)

@@ -94,3 +94,14 @@ def test_the_command_line_names_the_effects(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["synth", str(tmp_path / "x"), "--rover", "0", "--tof", "1", "--tof-effects", "fog"])
     assert "unknown effect(s) fog" in capsys.readouterr().err
+
+
+def test_the_loaders_bucket_is_a_machine_part_nearer_than_the_pile():
+    clean = render_drawpoint_frame(100004)  # a frame whose bucket is in view
+    f = apply_site_effects(copy.deepcopy(clean), ("machine",), 100004)
+    bucket = f.info["surface"] == 5
+    rec = f.info["site_effects"]
+    assert bucket.sum() == rec["machine_pixels"] > 1000
+    assert (_range(f)[bucket] < np.nan_to_num(_range(clean), nan=np.inf)[bucket]).all()
+    assert (f.instance[bucket] == 0).all()  # it hides what lies behind it, boulders too
+    assert _range(f)[bucket].max() < 4.0

@@ -467,7 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tof-effects", type=_effects, default=None, metavar="LIST",
                    help="site effects on the TOF frames: none, all, or a comma list of wet (dark wet patches, "
                         "noisier), dust (returns from a dust cloud, dropouts), multipath (ranges long beside "
-                        "walls); default all for drawpoints, none for the open piles")
+                        "walls), machine (the loader's bucket in view); default all for drawpoints, none for "
+                        "the open piles")
     s.set_defaults(func=cmd_synth)
 
     s = sub.add_parser("eval", help="precision/recall of a catalogue against synthetic truth or human labels",

@@ -14,7 +14,7 @@ a check on that rule; ``all, dirt mounds not counted`` leaves reported mounds ou
 the report says how many were reported); ``clear view`` holds the boulders that are
 none of the hard cases below (recall only, like them: their precision, F1 and false
 positives are None). Where the truth marks the rock around the pile (``not_pile``: a
-drawpoint's walls, roof and brow), ``rock_around`` counts the false positives lying
+drawpoint's walls, roof and brow, a machine part in view), ``rock_around`` counts the false positives lying
 mostly on it. Hard cases reported separately: nearly flush
 (embedded > 45 %), seen edge-on (fewer visible points than half of what the boulder
 would show alone: visible / alone < 0.5) and far (range > ``far_m``, 4 m: the SR4030

@@ -59,7 +59,8 @@ INTENSITY_UNITS = {
 #: drawpoint with its walls, roof and brow in view (``tof_drawpoint``, held out from tuning).
 PILES = {"heap": render_frame, "fragments": render_fragment_frame, "drawpoint": render_drawpoint_frame}
 #: The site effects (``tof_site``) each pile has unless told otherwise: a drawpoint is wet,
-#: dusty and has walls to bounce light off; the open piles are rendered clean.
+#: dusty, has walls to bounce light off and is seen from a loader with its bucket; the
+#: open piles are rendered clean.
 DEFAULT_EFFECTS = {"heap": (), "fragments": (), "drawpoint": EFFECTS}
 
 

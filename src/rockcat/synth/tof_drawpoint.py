@@ -15,7 +15,8 @@ top of the frame. Range noise, mixed pixels at depth edges and stray points as i
 ``tof.py`` (shared code: ``tof._render``).
 
 The truth marks every pixel's surface: 0 pile, 1 side wall, 2 roof, 3 brow and drive
-wall, 4 floor beyond the toe (``SURFACES``).
+wall, 4 floor beyond the toe, 5 a machine part in view (``SURFACES``; the site effect
+``machine`` of ``tof_site``).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numpy as np
 from rockcat.synth import heightmap
 from rockcat.synth.tof import HEIGHT, WIDTH, TofFrame, _render, solid
 
-SURFACES = {1: "wall", 2: "roof", 3: "brow", 4: "floor"}
+SURFACES = {1: "wall", 2: "roof", 3: "brow", 4: "floor", 5: "machine"}
 REPOSE = np.tan(np.radians(38.0))  # the muck's angle of repose
 DEPTH_M = 8.0  # the drawpoint's length modelled behind the opening
 

@@ -17,6 +17,9 @@ so the frame underneath is the same with and without them:
   the range of the pile and boulders beside a wall reads long, by up to a few
   centimetres, fading over half a metre from the wall (the concave corner where a
   drawpoint's pile meets its side walls).
+* ``machine``: the loader's bucket in the bottom of the view, a steel box of
+  ``BUCKET_M`` a little ahead of and below the sensor that carries it; its returns are
+  surface class 5 (``machine``) in the truth, no pile and no boulder.
 
 Mixed pixels at depth edges and stray returns are in every render already
 (``tof._render``).
@@ -30,7 +33,11 @@ from scipy.spatial import cKDTree
 
 from rockcat.synth.tof import TofFrame, pixel_rays
 
-EFFECTS = ("wet", "dust", "multipath")
+EFFECTS = ("wet", "dust", "multipath", "machine")
+MACHINE = 5  # the truth's surface class of a machine part (tof_drawpoint.SURFACES)
+BUCKET_M = (2.4, 0.9, 0.7)  # a loader bucket's width, depth and height (m)
+BUCKET_AHEAD_M = (1.3, 2.0)  # its centre ahead of the sensor, horizontally (m) ...
+BUCKET_BELOW_M = (0.35, 0.8)  # ... and its top below the sensor (m)
 WET_DARKENING = (0.25, 0.5)  # a wet patch's reflectivity over the dry rock's
 WET_SHARE = (0.1, 0.25)  # share of the pile's pixels that are wet
 DUST_RANGE_M = (0.8, 2.5)  # a cloud's distance from the sensor (m)
@@ -83,6 +90,19 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
         extra = base_noise_m(np.nan_to_num(rng_m), noise_scale) * np.sqrt(1.0 / f - 1.0)
         rng_m = np.where(wet, rng_m + rng.normal(size=(h, w)) * extra, rng_m)
         record.update(wet_share=round(float(wet.mean()), 4), wet_darkening=round(float(f), 3))
+    if "machine" in effects:
+        t_box, n_box, at = _bucket(frame.sensor_to_world, dirs.reshape(-1, 3), rng)
+        t_box, n_box = t_box.reshape(h, w), n_box.reshape(h, w, 3)
+        seen = t_box < np.nan_to_num(rng_m, nan=np.inf)
+        cosi = np.abs(np.sum(n_box * dirs, axis=2))
+        refl = rng.uniform(0.6, 1.2)
+        t_seen = np.where(seen, t_box, 1.0)
+        r_box = t_seen + rng.normal(size=(h, w)) * base_noise_m(t_seen, noise_scale)
+        rng_m = np.where(seen, r_box, rng_m)
+        inten = np.where(seen, 1.0e5 * refl * np.clip(cosi, 0.05, 1) / np.maximum(t_seen, 0.3) ** 2, inten)
+        inst = np.where(seen, 0, inst)
+        surface = np.where(seen, MACHINE, surface)
+        record.update(bucket_ahead_m=round(at[0], 2), bucket_below_m=round(at[1], 2), machine_pixels=int(seen.sum()))
     dust = np.zeros((h, w), bool)
     dropout = np.zeros((h, w), bool)
     if "dust" in effects:
@@ -113,9 +133,8 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
     frame.xyz = np.where(moved[..., None], dirs * rng_m[..., None], np.where(dropout[..., None], np.nan, xyz))
     frame.xyz = frame.xyz.astype(np.float32)
     frame.intensity = np.where(np.isfinite(rng_m), inten, 0.0).astype(np.float32)
-    frame.instance = np.where(gone, 0, inst).astype(inst.dtype)
-    if "surface" in frame.info:
-        frame.info["surface"] = np.where(gone, 0, surface).astype(np.int8)
+    frame.instance = np.where(gone, 0, inst).astype(frame.instance.dtype)
+    frame.info["surface"] = np.where(gone, 0, surface).astype(np.int8)
     flat = frame.instance.ravel()
     for b in frame.boulders:
         idx = np.flatnonzero(flat == b["id"])
@@ -123,3 +142,29 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
     frame.info["site_effects"] = {"effects": list(effects), **record}
     return frame
 
+
+
+def _bucket(sensor_to_world: np.ndarray, dirs: np.ndarray, rng) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
+    """Return (each ray's distance to the loader's bucket, inf where it misses; the face
+    normal hit, in the sensor frame; (how far ahead, how far below the sensor it is, m))
+    for a box of ``BUCKET_M`` set square to the sensor's heading (world Z down)."""
+    rot, pos = sensor_to_world[:3, :3], sensor_to_world[:3, 3]
+    ahead, below = rng.uniform(*BUCKET_AHEAD_M), rng.uniform(*BUCKET_BELOW_M)
+    fwd = rot[:, 2].copy()
+    fwd[2] = 0.0
+    fwd /= np.linalg.norm(fwd)
+    axes = np.column_stack([np.cross(fwd, [0.0, 0.0, -1.0]), fwd, [0.0, 0.0, 1.0]])  # across, ahead, down
+    half = np.asarray(BUCKET_M) / 2
+    centre = pos + ahead * fwd + np.array([0.0, 0.0, below + half[2]])
+    o = (pos - centre) @ axes  # the sensor in the box's frame
+    d = (dirs @ rot.T) @ axes  # the rays in the box's frame
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (-half - o) / d, (half - o) / d
+    near, far = np.minimum(t1, t2), np.maximum(t1, t2)
+    t_in, t_out = np.nanmax(near, axis=1), np.nanmin(far, axis=1)
+    hit = (t_in <= t_out) & (t_in > 0)
+    face = np.nanargmax(near, axis=1)
+    n_box = np.zeros_like(d)
+    n_box[np.arange(len(d)), face] = -np.sign(d[np.arange(len(d)), face])
+    n_sensor = (n_box @ axes.T) @ rot  # box frame -> world -> sensor
+    return np.where(hit, t_in, np.inf), n_sensor, (float(ahead), float(below))
