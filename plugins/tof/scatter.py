@@ -16,14 +16,14 @@ noise grows with range, as the amplitude falls with its square). ``noise`` is re
 the frame itself: the second difference of the range along each row is
 ``sqrt(6) x sigma`` on a surface, so ``1.4826 x median(|second difference| / r) /
 sqrt(6)``. A dense cloud puts a scatterer in most triples of adjacent pixels and
-inflates that median (30-fold on a drawpoint frame with a quarter of it in dust), so the noise is
-read again over the triples found on a surface, and the test repeated. A
+inflates that median (30-fold on a drawpoint frame with a quarter of it in dust), so
+the noise is read again over the triples found on a surface, and the test repeated. A
 surface seen at up to ``max_incidence_deg`` (80: a wall along the line of sight) keeps
 its neighbours; a boulder's outline keeps those on its side.
 
 ``min_neighbours`` is 1 by default: a lone return goes (90 % of a dust cloud's returns
-when a sixth of the rays through its core stop in it, 75 % when half do), a flying pixel
-that agrees with one other along its depth edge stays. Three drop nearly every dust
+when up to a quarter of the rays through its core stop in it, 75 % when six in ten
+do), a flying pixel that agrees with one other along its depth edge stays. Three drop nearly every dust
 return, and the flying pixels along boulders' outlines with them; the protrusion test's
 ring reads those (``tof/classify``), and on the fragment pile three lost 3 of its 42
 boulders (``docs/quality.md``, *TOF drawpoints*).
