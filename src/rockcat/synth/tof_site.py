@@ -52,10 +52,12 @@ def base_noise_m(range_m: np.ndarray, noise_scale: float = 1.0) -> np.ndarray:
     return noise_scale * (0.003 + 0.0015 * range_m)
 
 
-def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noise_scale: float = 1.0) -> TofFrame:
+def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noise_scale: float = 1.0,
+                       dust_return: tuple[float, float] = DUST_RETURN) -> TofFrame:
     """Return ``frame`` with ``effects`` (names in ``EFFECTS``) applied in place, its truth
     updated (dust returns and dropouts belong to no boulder and no surface), and
-    ``info["site_effects"]`` recording what was done."""
+    ``info["site_effects"]`` recording what was done; ``dust_return``: the range of the
+    chance that a ray through a cloud's core returns from the dust."""
     unknown = set(effects) - set(EFFECTS)
     if unknown:
         raise ValueError(f"unknown site effect(s) {sorted(unknown)}; known: {', '.join(EFFECTS)}")
@@ -111,7 +113,7 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
         for _ in range(int(rng.integers(1, 3))):
             cy, cx = rng.uniform(0.15, 0.7) * h, rng.uniform(0.1, 0.9) * w
             radius = rng.uniform(0.15, 0.3) * w
-            core = rng.uniform(*DUST_RETURN)
+            core = rng.uniform(*dust_return)
             at = rng.uniform(*DUST_RANGE_M)
             p = core * np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / radius**2)
             hit = rng.random((h, w)) < p
