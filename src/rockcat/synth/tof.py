@@ -39,6 +39,12 @@ class TofFrame:
     info: dict[str, Any] = field(default_factory=dict)
 
 
+def range_noise_m(range_m: np.ndarray) -> np.ndarray:
+    """Return the SR4030-like range noise sigma (m) at ``range_m`` (m), for a noise scale of 1:
+    3 mm plus 1.5 mm per metre."""
+    return 0.003 + 0.0015 * range_m
+
+
 def focal(width: int, height: int) -> tuple[float, float]:
     """Return the focal lengths (pixels) across and down a ``width`` x ``height`` frame
     over the SR4030's field of view."""
@@ -199,7 +205,7 @@ def _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, heig
     rng_m = np.where(hit, depth, np.nan)
     intensity = 1.0e5 * refl * np.clip(cosi, 0.05, 1) / np.maximum(rng_m, 0.3) ** 2
     # range noise growing with distance, along the ray
-    noisy = rng_m + rng.normal(size=rng_m.shape) * noise_scale * (0.003 + 0.0015 * np.nan_to_num(rng_m))
+    noisy = rng_m + rng.normal(size=rng_m.shape) * noise_scale * range_noise_m(np.nan_to_num(rng_m))
     img_r = noisy.reshape(height, width)
     inten = np.nan_to_num(intensity, nan=0.0).reshape(height, width)
     inst = ids.reshape(height, width).astype(np.int32)

@@ -31,7 +31,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from rockcat.synth.tof import TofFrame, pixel_rays
+from rockcat.synth.tof import TofFrame, pixel_rays, range_noise_m
 
 EFFECTS = ("wet", "dust", "multipath", "machine")
 MACHINE = 5  # the truth's surface class of a machine part (tof_drawpoint.SURFACES)
@@ -45,11 +45,6 @@ DUST_RETURN = (0.05, 0.25)  # chance that a ray through a cloud's core returns f
 DUST_REFLECTIVITY = (0.02, 0.08)  # of the dust, as seen by the sensor (rock = 1)
 MULTIPATH_M = (0.02, 0.05)  # the range bias beside a wall (m) ...
 MULTIPATH_FADE_M = 0.5  # ... fading with the distance from it (m)
-
-
-def base_noise_m(range_m: np.ndarray, noise_scale: float = 1.0) -> np.ndarray:
-    """Return the renderers' range noise sigma (m) at ``range_m`` (``tof._render``)."""
-    return noise_scale * (0.003 + 0.0015 * range_m)
 
 
 def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noise_scale: float = 1.0,
@@ -89,7 +84,7 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
         wet = pile & (field > np.quantile(field[pile], 1 - share)) if pile.any() else pile
         f = rng.uniform(*WET_DARKENING)
         inten = np.where(wet, inten * f, inten)
-        extra = base_noise_m(np.nan_to_num(rng_m), noise_scale) * np.sqrt(1.0 / f - 1.0)
+        extra = noise_scale * range_noise_m(np.nan_to_num(rng_m)) * np.sqrt(1.0 / f - 1.0)
         rng_m = np.where(wet, rng_m + rng.normal(size=(h, w)) * extra, rng_m)
         record.update(wet_share=round(float(wet.mean()), 4), wet_darkening=round(float(f), 3))
     if "machine" in effects:
@@ -99,7 +94,7 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
         cosi = np.abs(np.sum(n_box * dirs, axis=2))
         refl = rng.uniform(0.6, 1.2)
         t_seen = np.where(seen, t_box, 1.0)
-        r_box = t_seen + rng.normal(size=(h, w)) * base_noise_m(t_seen, noise_scale)
+        r_box = t_seen + rng.normal(size=(h, w)) * (noise_scale * range_noise_m(t_seen))
         rng_m = np.where(seen, r_box, rng_m)
         inten = np.where(seen, 1.0e5 * refl * np.clip(cosi, 0.05, 1) / np.maximum(t_seen, 0.3) ** 2, inten)
         inst = np.where(seen, 0, inst)
