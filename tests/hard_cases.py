@@ -24,18 +24,13 @@ def pile_face(slope_deg: float = 35.0, crest_m: float | None = None, seed: int =
     peaks at that height and falls away behind at the same slope."""
     rng = np.random.default_rng(seed)
     x0, y0 = -4.0, -4.0
-    gx, gy = np.meshgrid(x0 + CELL * np.arange(400), y0 + CELL * np.arange(500))
+    gy = (y0 + CELL * np.arange(500))[:, None] * np.ones((1, 400))
     t = np.tan(np.radians(slope_deg))
     hm = np.clip(t * gy, 0.0, None)
     if crest_m is not None:
         hm = np.clip(np.minimum(hm, 2 * crest_m - t * gy), 0.0, None)
-    for _ in range(500):  # cobbles, 0.08-0.24 m: texture a boulder is told from
-        cx, cy, cr = rng.uniform(-3.5, 3.5), rng.uniform(0.0, 5.5), rng.uniform(0.04, 0.12)
-        d2 = ((gx - cx) ** 2 + (gy - cy) ** 2) / cr**2
-        base = float(heightmap.sample(hm, x0, y0, CELL, cx, cy))
-        if base > 0.02:
-            hm = np.maximum(hm, np.where(d2 < 1, base + 0.6 * cr * np.sqrt(np.clip(1 - d2, 0, None)), 0))
-    hm = hm.astype(np.float64)
+    # cobbles, 0.08-0.24 m: texture a boulder is told from
+    hm = heightmap.add_cobbles(hm, x0, y0, CELL, rng, 500, (-3.5, 3.5), (0.0, 5.5), (0.04, 0.12)).astype(np.float64)
 
     def surface(x, y):
         return float(heightmap.sample(hm, x0, y0, CELL, x, y))

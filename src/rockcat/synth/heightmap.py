@@ -29,6 +29,25 @@ def sample(hm, x0, y0, cell, x, y):
     return (hm[iy, ix] * (1 - tx) + hm[iy, ix + 1] * tx) * (1 - ty) + (hm[iy + 1, ix] * (1 - tx) + hm[iy + 1, ix + 1] * tx) * ty
 
 
+def add_cobbles(hm: np.ndarray, x0: float, y0: float, cell: float, rng: np.random.Generator, count: int,
+                x_span: tuple[float, float], y_span: tuple[float, float],
+                radius_span: tuple[float, float]) -> np.ndarray:
+    """Return the Z-down heights ``hm`` (grid at ``x0``, ``y0`` of ``cell`` m) with up to
+    ``count`` cobbles on them: domes of radius drawn in ``radius_span`` (m), 0.6 of it
+    tall, centred in ``x_span`` x ``y_span`` and resting on the surface there; a centre
+    where the surface is under 2 cm (off the pile) gets none."""
+    gx, gy = np.meshgrid(x0 + cell * np.arange(hm.shape[1]), y0 + cell * np.arange(hm.shape[0]))
+    for _ in range(count):
+        cx, cy = rng.uniform(*x_span), rng.uniform(*y_span)
+        cr = rng.uniform(*radius_span)
+        d2 = ((gx - cx) ** 2 + (gy - cy) ** 2) / cr**2
+        base = float(sample(hm, x0, y0, cell, cx, cy)) if cx > x0 and cy > y0 else 0.0
+        if base <= 0.02:
+            continue
+        hm = np.maximum(hm, np.where(d2 < 1, base + cr * 0.6 * np.sqrt(np.clip(1 - d2, 0, None)), 0))
+    return hm
+
+
 @nb.njit(cache=True)
 def _grid_height(x, y, args):
     return sample(args[0], args[1], args[2], args[3], x, y)

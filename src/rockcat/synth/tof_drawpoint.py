@@ -112,15 +112,7 @@ def render_drawpoint_frame(seed: int, mound: bool | None = None, pixels: tuple[i
     # the pile: up from the toe at the angle of repose, spreading sideways into the drive
     spread = np.maximum(np.abs(gx) - (w / 2 - 0.3), 0.0) * np.where(gy < 0, 1.0, 3.0)
     hm = np.clip(REPOSE * (gy - y_toe) - REPOSE * spread, 0.0, 0.92 * h_dp)
-    for _ in range(1200):
-        cx, cy = rng.uniform(x0, -x0), rng.uniform(y_toe, 3.0)
-        cr = rng.uniform(0.04, 0.16)
-        d2 = ((gx - cx) ** 2 + (gy - cy) ** 2) / cr**2
-        base = float(heightmap.sample(hm, x0, y0, cell, cx, cy)) if cx > x0 and cy > y0 else 0.0
-        if base <= 0.02:
-            continue
-        hm = np.maximum(hm, np.where(d2 < 1, base + cr * 0.6 * np.sqrt(np.clip(1 - d2, 0, None)), 0))
-    hm = hm.astype(np.float64)
+    hm = heightmap.add_cobbles(hm, x0, y0, cell, rng, 1200, (x0, -x0), (y_toe, 3.0), (0.04, 0.16)).astype(np.float64)
     slope = float(np.max(np.hypot(*np.gradient(hm, cell)))) * 1.2 + 0.1
 
     def surface(x, y):
