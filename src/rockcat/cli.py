@@ -230,17 +230,12 @@ def _span(text: str) -> tuple[float, float]:
 
 
 def _effects(text: str) -> tuple[str, ...]:
-    from rockcat.synth.tof_site import EFFECTS
+    from rockcat.synth.tof_site import parse_effects
 
-    if text in ("none", ""):
-        return ()
-    if text == "all":
-        return EFFECTS
-    names = tuple(t.strip() for t in text.split(","))
-    bad = [n for n in names if n not in EFFECTS]
-    if bad:
-        raise argparse.ArgumentTypeError(f"unknown effect(s) {', '.join(bad)}: use none, all or {','.join(EFFECTS)}")
-    return names
+    try:
+        return parse_effects(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def cmd_synth(args) -> int:

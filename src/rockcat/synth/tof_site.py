@@ -47,15 +47,31 @@ MULTIPATH_M = (0.02, 0.05)  # the range bias beside a wall (m) ...
 MULTIPATH_FADE_M = 0.5  # ... fading with the distance from it (m)
 
 
+def parse_effects(text: str) -> tuple[str, ...]:
+    """Return the effects named by ``text``: ``none`` (or empty), ``all``, or names from
+    ``EFFECTS`` joined by commas; ValueError names any unknown one."""
+    if text in ("none", ""):
+        return ()
+    if text == "all":
+        return EFFECTS
+    return _known(tuple(t.strip() for t in text.split(",")))
+
+
+def _known(effects: tuple[str, ...]) -> tuple[str, ...]:
+    """Return ``effects``, or raise ValueError naming those not in ``EFFECTS``."""
+    bad = [e for e in effects if e not in EFFECTS]
+    if bad:
+        raise ValueError(f"unknown effect(s) {', '.join(bad)}: use none, all or {','.join(EFFECTS)}")
+    return effects
+
+
 def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noise_scale: float = 1.0,
                        dust_return: tuple[float, float] = DUST_RETURN) -> TofFrame:
     """Return ``frame`` with ``effects`` (names in ``EFFECTS``) applied in place, its truth
     updated (dust returns and dropouts belong to no boulder and no surface), and
     ``info["site_effects"]`` recording what was done; ``dust_return``: the range of the
     chance that a ray through a cloud's core returns from the dust."""
-    unknown = set(effects) - set(EFFECTS)
-    if unknown:
-        raise ValueError(f"unknown site effect(s) {sorted(unknown)}; known: {', '.join(EFFECTS)}")
+    _known(effects)
     rng = np.random.default_rng(70_000 + seed)
     h, w = frame.intensity.shape
     xyz = frame.xyz.astype(np.float64)
