@@ -46,7 +46,9 @@ from up in one frame and 70, a wall, in the same frame turned half a turn about 
 
 Adds, on dimension ``coarse``: ``cxyz`` (m), ``cnormal`` (unit), ``ccrease_normal``
 (unit), ``cintensity``, ``not_pile`` (bool: the rock around the pile); and
-``coarse_of_point`` (index of each loaded point's coarse voxel, -1 when dropped).
+``coarse_of_point`` (index of each loaded point's coarse voxel, -1 when dropped); and
+the attribute ``pixel_pitch_rad`` (the angle between neighbouring pixels' rays, 0 for an
+unorganized frame), which ``tof/shape`` uses too.
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.neighbours import voxel_grid
 from rockcat.plugins.tof.open3d_threads import open3d
 from rockcat.plugins.tof.pile import pile_mask
+from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad
 from rockcat.plugins.tof.scatter import surface_returns
 
 SCATTER_NOTE_SHARE = 0.1  # a frame's notes name the returns from no surface when more than this share
@@ -120,9 +123,10 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     missing = bool(state.attrs.get("intensity_missing"))  # the source's note says so
     threshold, note = (-np.inf, None) if missing else intensity_threshold(state["intensity"].values, p)
     keep = np.ones(len(xyz), bool) if missing else state["intensity"].values >= threshold
+    raw, width, height = state["raw_index"].values, int(state.attrs["width"]), int(state.attrs["height"])
+    pitch = pixel_pitch_rad(xyz, raw, width, height)  # measured once: tof/shape reads it too
     if p.scatter_filter:
-        surface, fig = surface_returns(xyz, state["raw_index"].values, int(state.attrs["width"]),
-                                       int(state.attrs["height"]), p.max_incidence_deg, p.min_surface_neighbours)
+        surface, fig = surface_returns(xyz, raw, width, height, p.max_incidence_deg, p.min_surface_neighbours, pitch)
         if (~surface).mean() > SCATTER_NOTE_SHARE:
             state = with_note(state, f"scatter: {int((~surface).sum())} of {len(xyz)} returns lie on no surface "
                                      f"(dust, spray or flying pixels: fewer than {p.min_surface_neighbours} of 8 "
@@ -174,7 +178,7 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
         cintensity=(("coarse",), ci.astype(np.float32)),
         not_pile=(("coarse",), not_pile, {"description": "the rock around the pile: walls, roof, brow"}),
         coarse_of_point=(("point",), coarse_of_point.astype(np.int32)),
-    ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m)
+    ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m, pixel_pitch_rad=pitch)
 
 
 STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.4", params=PreprocessParams, run=run,
@@ -182,4 +186,4 @@ STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.4", params
               requires=("xyz", "intensity", "raw_index", "attrs.width", "attrs.height"),
               uses=("attrs.intensity_missing", "attrs.up", "attrs.up_from"),
               provides=("cxyz", "cnormal", "ccrease_normal", "cintensity", "not_pile", "coarse_of_point",
-                        "attrs.coarse_voxel_m"))
+                        "attrs.coarse_voxel_m", "attrs.pixel_pitch_rad"))

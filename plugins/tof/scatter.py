@@ -53,14 +53,14 @@ def relative_noise(rng_img: np.ndarray, surface: np.ndarray | None = None) -> fl
 
 
 def surface_returns(xyz: np.ndarray, raw: np.ndarray, width: int, height: int, max_incidence_deg: float = 80.0,
-                    min_neighbours: int = 1) -> tuple[np.ndarray, dict[str, float]]:
+                    min_neighbours: int = 1, pitch_rad: float | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """Return (mask over the points: True for a surface return, and the figures used:
-    ``pitch_rad``, ``noise_rel``, ``tolerance_per_m``). An unorganized frame (``height``
-    1) keeps every point."""
-    keep = np.ones(len(xyz), bool)
-    pitch = pixel_pitch_rad(xyz, raw, width, height)
+    ``pitch_rad``, ``noise_rel``, ``tolerance_per_m``). ``pitch_rad``: the angle between
+    neighbouring rays when already measured (``pixel_pitch_rad``). An unorganized frame
+    (``height`` 1) keeps every point."""
+    pitch = pixel_pitch_rad(xyz, raw, width, height) if pitch_rad is None else pitch_rad
     if height <= 1 or pitch == 0.0:
-        return keep, {"pitch_rad": 0.0, "noise_rel": 0.0, "tolerance_per_m": 0.0}
+        return np.ones(len(xyz), bool), {"pitch_rad": 0.0, "noise_rel": 0.0, "tolerance_per_m": 0.0}
     img = range_image(xyz, raw, width, height)
     pad = np.pad(img, 1, constant_values=np.nan)
     slope = pitch * np.tan(np.radians(max_incidence_deg))

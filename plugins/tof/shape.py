@@ -212,7 +212,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     # the frame's border: its outer pixels, or an unorganized frame's field-of-view rectangle
     edge = None if height > 1 else view_border(xyz)
     range_img = None
-    ifov = pixel_pitch_rad(xyz, raw, width, height)
+    ifov = (float(state.attrs["pixel_pitch_rad"]) if "pixel_pitch_rad" in state.attrs
+            else pixel_pitch_rad(xyz, raw, width, height))  # measured by tof/preprocess
     if height > 1:  # an organized frame: what lies beside each boulder in the picture
         range_img = range_image(xyz, raw, width, height)
     for b in range(1, k + 1):
@@ -269,7 +270,7 @@ STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.9", params=ShapePara
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices",
               requires=("xyz", "raw_index", "cxyz", "cnormal", "coarse_of_point", "boulder_size", "boulder_score",
                         "attrs.width", "attrs.height"),
-              uses=("dirt", "not_pile", "attrs.coarse_voxel_m"),
+              uses=("dirt", "not_pile", "attrs.coarse_voxel_m", "attrs.pixel_pitch_rad"),
               provides=("point_label", "point_indices", "method", "area_px", "bbox_row_min", "bbox_col_min",
                         "bbox_row_max", "bbox_col_max", "centroid_row", "centroid_col", "boundary_rows",
                         "boundary_cols", "at_image_border", "x_m", "y_m", "z_m", "range_m", "width_m", "height_m",
