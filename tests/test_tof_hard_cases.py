@@ -10,23 +10,22 @@ from rockcat.plugins.sources import tof
 from rockcat.process import run_pipeline
 from rockcat.scan import list_files
 from tests.hard_cases import boulder, pile_face, sensor_at, write_case
+from tests.test_tof_pipeline import _iou
 
-def _run(tmp_path, face, solid, sensor, config=None):
+
+def _run(tmp_path, face, solid, sensor):
     """Return (the truth boulder, the detection matching it best, its IoU)."""
     truth = write_case(tmp_path, 1, face, [solid], *sensor)
     (scene,) = tof.scan(tmp_path / "archive", list_files(tmp_path / "archive"))
-    state, _ = run_pipeline(scene, resolve(config or {}))
+    state, _ = run_pipeline(scene, resolve({}))
     tb = truth["boulders"][0]
-    s = set(tb["point_indices"])
-    best, at = 0.0, None
-    for k, p in enumerate(state["point_indices"].values):
-        q = set(np.asarray(p).tolist())
-        iou = len(s & q) / len(s | q)
-        if iou > best:
-            best, at = iou, k
-    det = None if at is None else {v: state[v].values[at] for v in (
+    ious = [_iou(tb["point_indices"], np.asarray(p).tolist()) for p in state["point_indices"].values]
+    if not ious or max(ious) == 0:
+        return tb, None, 0.0
+    at = int(np.argmax(ious))
+    det = {v: state[v].values[at] for v in (
         "length_m", "width_m", "height_m", "occluded", "lower_bounds", "depth_dimension", "range_m")}
-    return tb, det, best
+    return tb, det, ious[at]
 
 
 @pytest.fixture(scope="module")
