@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from rockcat.config import resolve
+from rockcat.evaluate_tof import in_domain
 from rockcat.plugin import sources
 from rockcat.process import run_pipeline
 from rockcat.scan import scan_roots
@@ -36,7 +37,7 @@ def _found(state, truth) -> list[bool]:
     dets = [set(np.asarray(p).tolist()) for p in state["point_indices"].values] if "point_indices" in state else []
     out = []
     for b in truth["boulders"]:
-        if b["mound"] or b["dims_m"][0] < 0.4 or b["exposed_fraction"] < 0.3 or len(b["point_indices"]) < 20:
+        if b["mound"] or not in_domain(b):
             continue
         s = set(b["point_indices"])
         out.append(max((len(s & d) / len(s | d) for d in dets), default=0.0) >= 0.5)

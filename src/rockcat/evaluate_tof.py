@@ -36,12 +36,24 @@ NO_MOUNDS = "all, dirt mounds not counted"
 CLEAR = "clear view (none of the hard cases)"
 
 
+MIN_SIZE_M, MIN_EXPOSED, MIN_VISIBLE_POINTS = 0.4, 0.3, 20  # the domain: oversize, exposed, seen
+
+
+def in_domain(b: dict, min_size_m: float = MIN_SIZE_M, min_exposed: float = MIN_EXPOSED,
+              min_visible_points: int = MIN_VISIBLE_POINTS) -> bool:
+    """Return whether truth boulder ``b`` (not a mound) is one the evaluation counts: at
+    least ``min_size_m`` across its exposed part, ``min_exposed`` of it exposed and
+    ``min_visible_points`` of it seen."""
+    return (b["dims_m"][0] >= min_size_m and b["exposed_fraction"] >= min_exposed
+            and len(b["point_indices"]) >= min_visible_points)
+
+
 def _iou(a: set[int], b: set[int]) -> float:
     return len(a & b) / max(len(a | b), 1)
 
 
-def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: float = 0.3,
-                 min_visible_points: int = 20, far_m: float = 4.0) -> dict:
+def evaluate_tof(files, by_scene, scenes, min_size_m: float = MIN_SIZE_M, min_exposed: float = MIN_EXPOSED,
+                 min_visible_points: int = MIN_VISIBLE_POINTS, far_m: float = 4.0) -> dict:
     """Return per-subset tallies and the median principal-dimension error."""
     tallies: dict[str, Tally] = {}
     far = f"far (> {far_m:g} m)"
@@ -93,9 +105,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = 0.4, min_exposed: 
                     add("all", Tally(fp=1))
                     add(ANY_SIZE, Tally(fp=1))
                 continue
-            in_domain = (b["dims_m"][0] >= min_size_m and b["exposed_fraction"] >= min_exposed
-                         and len(b["point_indices"]) >= min_visible_points)
-            if not in_domain:
+            if not in_domain(b, min_size_m, min_exposed, min_visible_points):
                 continue
             one = Tally(tp=1) if matched else Tally(fn=1)
             if matched:
