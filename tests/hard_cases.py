@@ -12,7 +12,7 @@ import numpy as np
 
 from rockcat.synth import heightmap
 from rockcat.synth.rover import _facets
-from rockcat.synth.tof import HEIGHT, WIDTH, _render
+from rockcat.synth.tof import FOV_DEG, HEIGHT, WIDTH, _render
 from rockcat.synth.tof_archive import write_frame
 
 CELL = 0.02  # heightfield grid (m)
@@ -73,6 +73,6 @@ def write_case(out: Path, seed: int, face, solids: list[dict], pos: np.ndarray, 
     hm, x0, y0, surface = face
     slope = float(np.max(np.hypot(*np.gradient(hm, CELL)))) * 1.2 + 0.1
     rng = np.random.default_rng(seed)
-    frame = _render(rng, hm, x0, y0, CELL, slope, surface, pos, rot, solids, WIDTH, HEIGHT, noise_scale)
+    frame = _render(rng, hm, x0, y0, CELL, slope, surface, pos, rot, solids, WIDTH, HEIGHT, noise_scale, FOV_DEG)
     write_frame(out, frame, seed, "hard case", noise_scale)
     return json.loads(next((Path(out) / "truth" / "tof").glob("*.json")).read_text())

@@ -73,6 +73,17 @@ def test_no_effect_is_the_frame_as_rendered_and_an_unknown_one_is_refused(frames
 
 
 @pytest.mark.slow
+def test_every_effect_keeps_the_points_on_the_rays_of_a_wider_sensor():
+    wide = render_drawpoint_frame(SEED, pixels=(88, 72), fov=(70.0, 55.0))
+    moved = apply_site_effects(copy.deepcopy(wide), EFFECTS, SEED)
+    assert moved.info["site_effects"]["dust_returns"] > 0
+    ok = np.isfinite(moved.xyz).all(axis=2) & np.isfinite(wide.xyz).all(axis=2)
+    a, b = wide.xyz[ok].astype(float), moved.xyz[ok].astype(float)
+    cos = np.einsum("ij,ij->i", a, b) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 0.01  # moved along the ray only
+
+
+@pytest.mark.slow
 def test_drawpoints_are_written_with_every_effect_unless_told(tmp_path):
     from rockcat.synth.tof_archive import write_tof
 

@@ -218,6 +218,17 @@ def _pixels(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _fov(text: str) -> tuple[float, float]:
+    """Parse ``HxV`` (degrees, e.g. ``70x55``) into a field of view (across, down)."""
+    try:
+        h, v = (float(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ACROSSxDOWN in degrees, e.g. 70x55, not {text!r}") from None
+    if not (1 <= h < 180 and 1 <= v < 180):
+        raise argparse.ArgumentTypeError(f"field of view {h}x{v} deg: need 1 <= each < 180")
+    return h, v
+
+
 def _span(text: str) -> tuple[float, float]:
     """Parse ``LO,HI`` (metres, 0 < LO <= HI) into a tuple."""
     try:
@@ -242,7 +253,7 @@ def cmd_synth(args) -> int:
     from rockcat.synth.archive import synth
 
     t0 = time.perf_counter()
-    given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "noise_scale": args.tof_noise_scale,
+    given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "fov": args.tof_fov, "noise_scale": args.tof_noise_scale,
              "distance": args.tof_distance, "intensity_units": args.tof_intensity, "pile": args.tof_pile,
              "effects": args.tof_effects}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
@@ -447,7 +458,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--stereo-noise", type=float, default=None, metavar="K",
                    help="rover XYZ range noise sigma = K r^2 (1/m; default 0.0005: 5 cm at 10 m)")
     s.add_argument("--tof-pixels", type=_pixels, default=None, metavar="WxH",
-                   help="TOF sensor size over the same field of view (default 176x144, an SR4030)")
+                   help="TOF sensor size (default 176x144, an SR4030)")
+    s.add_argument("--tof-fov", type=_fov, default=None, metavar="HxV",
+                   help="TOF field of view across and down (deg; default 43.6x34.6, an SR4030), e.g. 70x55")
     s.add_argument("--tof-noise-scale", type=float, default=None, metavar="X",
                    help="TOF range noise x the SR4030-like model (default 1)")
     s.add_argument("--tof-distance", type=_span, default=None, metavar="LO,HI",

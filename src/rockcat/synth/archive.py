@@ -136,9 +136,9 @@ def synth(out: Path, rover: int, tof: int, seed: int, size: int = 1024, quickloo
     """Write ``rover`` rover scenes and ``tof`` TOF frames under ``out``; return per-scene info.
 
     ``stereo_noise`` (1/m): rover XYZ range noise sigma = k r^2; ``tof_sensor``: another TOF
-    sensor, as ``write_tof``'s ``pixels`` (width, height over the same field of view),
-    ``noise_scale``, ``distance`` (m from the heap) and ``intensity_units`` — the
-    robustness sets — or another ``pile`` (``tof_archive.PILES``)."""
+    sensor, as ``write_tof``'s ``pixels`` (width, height), ``fov`` (deg), ``noise_scale``,
+    ``distance`` (m from the heap) and ``intensity_units`` — the robustness sets — or
+    another ``pile`` (``tof_archive.PILES``) and its ``effects``."""
     out = Path(out)
     results = []
     for i in range(rover):

@@ -23,7 +23,7 @@ from rockcat.synth.rover import _facets, _rotation
 
 WIDTH, HEIGHT = 176, 144
 SENSOR_DISTANCE_M = (3.2, 5.0)  # sensor from the heap's axis (m), drawn per frame
-HFOV, VFOV = 43.6, 34.6
+FOV_DEG = (43.6, 34.6)  # the SR4030's field of view (deg, across and down)
 
 
 @dataclass
@@ -45,15 +45,16 @@ def range_noise_m(range_m: np.ndarray) -> np.ndarray:
     return 0.003 + 0.0015 * range_m
 
 
-def focal(width: int, height: int) -> tuple[float, float]:
+def focal(width: int, height: int, fov: tuple[float, float] = FOV_DEG) -> tuple[float, float]:
     """Return the focal lengths (pixels) across and down a ``width`` x ``height`` frame
-    over the SR4030's field of view."""
-    return (width / 2) / np.tan(np.radians(HFOV / 2)), (height / 2) / np.tan(np.radians(VFOV / 2))
+    over a field of view of ``fov`` (deg, across and down)."""
+    return (width / 2) / np.tan(np.radians(fov[0] / 2)), (height / 2) / np.tan(np.radians(fov[1] / 2))
 
 
-def pixel_rays(width: int, height: int) -> np.ndarray:
-    """Return each pixel's unit ray (height, width, 3) in the sensor frame (x right, y down, z forward)."""
-    fx, fy = focal(width, height)
+def pixel_rays(width: int, height: int, fov: tuple[float, float] = FOV_DEG) -> np.ndarray:
+    """Return each pixel's unit ray (height, width, 3) in the sensor frame (x right, y down,
+    z forward) over a field of view of ``fov`` (deg)."""
+    fx, fy = focal(width, height, fov)
     uu, vv = np.meshgrid((np.arange(width) - (width - 1) / 2) / fx, (np.arange(height) - (height - 1) / 2) / fy)
     rays = np.stack([uu, vv, np.ones_like(uu)], -1)
     return rays / np.linalg.norm(rays, axis=-1, keepdims=True)
@@ -104,9 +105,10 @@ def solid(rng, c_xy: np.ndarray, d: float, is_mound: bool, surface) -> dict[str,
 
 
 def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-                 noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M) -> TofFrame:
+                 noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M,
+                 fov: tuple[float, float] = FOV_DEG) -> TofFrame:
     """Render the capture of ``seed`` (deterministic) on a sensor of ``pixels`` (width, height)
-    over the same field of view, with range noise ``noise_scale`` x the SR4030-like model,
+    over a field of view of ``fov`` (deg, across and down), with range noise ``noise_scale`` x the SR4030-like model,
     the sensor ``distance`` (m, a uniform range) from the heap's axis."""
     width, height = pixels
     rng = np.random.default_rng(seed)
@@ -148,21 +150,21 @@ def render_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] =
             if all(np.hypot(*(c_xy - s["centre"][:2])) > 0.55 * (d + s["d"]) for s in solids):
                 break
         solids.append(solid(rng, c_xy, d, is_mound, surface))
-    frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale)
+    frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale, fov)
     frame.info.update({"heap_height_m": heap_h, "heap_radius_m": heap_r, "mound": want_mound,
                        "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})
     return frame
 
 
-def _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale,
+def _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale, fov,
             walls=None) -> TofFrame:
-    """Ray-cast a frame of ``width`` x ``height`` from the sensor at ``pos`` (world, m) with
+    """Ray-cast a frame of ``width`` x ``height`` over a field of view of ``fov`` (deg) from the sensor at ``pos`` (world, m) with
     axes ``rot``: the heightfield ``hm`` (Z-down heights over a grid at ``x0``, ``y0`` of
     ``cell`` m; ``surface(x, y)`` samples it), the ``solids`` (boulders and mounds) and
     optionally ``walls(pos, dirs)`` -> (distance, class, normal) per ray of rock surfaces
     that are not the pile (inf where a ray misses them). Returns the frame with its truth;
     ``info["surface"]`` holds each pixel's class (0 pile or nothing, else the walls')."""
-    dirs_s = pixel_rays(width, height)
+    dirs_s = pixel_rays(width, height, fov)
     dirs = dirs_s.reshape(-1, 3) @ rot.T
     # the ground beyond the heightmap is flat (edge value 0 there)
     depth = heightmap.cast(pos, dirs, hm, x0, y0, cell, slope, 15.0)
@@ -255,4 +257,4 @@ def _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, heig
     s2w[:3, 3] = pos
     surface_cls = np.where(np.isfinite(img_r) & ~stray & ~mixed, wall_cls.reshape(height, width), 0)
     return TofFrame(xyz=xyz, intensity=inten, instance=inst, boulders=boulders, sensor_to_world=s2w,
-                    info={"surface": surface_cls.astype(np.int8)})
+                    info={"surface": surface_cls.astype(np.int8), "fov_deg": [float(v) for v in fov]})

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, TofFrame, render_frame
+from rockcat.synth.tof import FOV_DEG, HEIGHT, SENSOR_DISTANCE_M, WIDTH, TofFrame, render_frame
 from rockcat.synth.tof_drawpoint import SURFACES, render_drawpoint_frame
 from rockcat.synth.tof_fragments import render_fragment_frame
 from rockcat.synth.tof_site import EFFECTS, apply_site_effects
@@ -66,19 +66,28 @@ DEFAULT_EFFECTS = {"heap": (), "fragments": (), "drawpoint": EFFECTS}
 
 def write_tof(out: Path, seed: int, quicklook: bool = False, pixels: tuple[int, int] = (WIDTH, HEIGHT),
               noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M,
-              intensity_units: str = "sr4030", pile: str = "heap", effects: tuple[str, ...] | None = None) -> dict:
+              intensity_units: str = "sr4030", pile: str = "heap", effects: tuple[str, ...] | None = None,
+              fov: tuple[float, float] = FOV_DEG) -> dict:
     """Render TOF frame ``seed`` of a ``pile`` (``PILES``) into
     ``out/archive/tof/<site>/<timestamp>/`` with truth, on a sensor of ``pixels`` (width,
-    height) with ``noise_scale`` x the SR4030-like range noise, its intensity in
+    height) over a field of view of ``fov`` (deg, across and down) with ``noise_scale`` x the SR4030-like range noise, its intensity in
     ``intensity_units`` (``INTENSITY_UNITS``), with the site ``effects`` (``tof_site``;
     None: the pile's ``DEFAULT_EFFECTS``)."""
     t0 = time.perf_counter()
-    frame = PILES[pile](seed, pixels=pixels, noise_scale=noise_scale, distance=distance)
+    frame = PILES[pile](seed, pixels=pixels, noise_scale=noise_scale, distance=distance, fov=fov)
     effects = DEFAULT_EFFECTS[pile] if effects is None else tuple(effects)
     if effects:
         frame = apply_site_effects(frame, effects, seed, noise_scale)
     info = write_frame(out, frame, seed, pile, noise_scale, intensity_units, quicklook)
     return {**info, "total_s": time.perf_counter() - t0}
+
+
+def _model(intensity_units: str, fov: list[float]) -> str:
+    """Return the sensor's name for ``capture.json``: an SR4030 only with its intensity and
+    field of view."""
+    if intensity_units == "sr4030" and tuple(fov) == FOV_DEG:
+        return "SR4030"
+    return f"TOF ({fov[0]:g} x {fov[1]:g} deg, {intensity_units} intensity)"
 
 
 def write_frame(out: Path, frame: TofFrame, seed: int, pile: str, noise_scale: float = 1.0,
@@ -96,10 +105,11 @@ def write_frame(out: Path, frame: TofFrame, seed: int, pile: str, noise_scale: f
     name = "frame_0000.pcd"
     write_pcd(cap / name, frame.xyz, INTENSITY_UNITS[intensity_units](frame.intensity),
               fmt="ascii" if seed % 4 == 3 else "binary")
+    fov = frame.info.get("fov_deg", list(FOV_DEG))
     (cap / "capture.json").write_text(json.dumps({
-        "model": "SR4030" if intensity_units == "sr4030" else f"TOF ({intensity_units} intensity)",
+        "model": _model(intensity_units, fov),
         "units": "m", "site": site, "captured_at": when.isoformat(),
-        "width": width, "height": height, "fov_deg": [43.6, 34.6],
+        "width": width, "height": height, "fov_deg": fov,
         "sensor_to_world": frame.sensor_to_world.tolist(), "world_up": [0.0, 0.0, -1.0],
         "frames": [name],
     }, indent=1))

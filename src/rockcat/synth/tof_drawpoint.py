@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from rockcat.synth import heightmap
-from rockcat.synth.tof import HEIGHT, WIDTH, TofFrame, _render, solid
+from rockcat.synth.tof import FOV_DEG, HEIGHT, WIDTH, TofFrame, _render, solid
 
 SURFACES = {1: "wall", 2: "roof", 3: "brow", 4: "floor", 5: "machine"}
 REPOSE = np.tan(np.radians(38.0))  # the muck's angle of repose
@@ -96,9 +96,10 @@ def _walls(width: float, h_dp: float, h_drive: float, rng):
 
 
 def render_drawpoint_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-                           noise_scale: float = 1.0, distance: tuple[float, float] = (3.0, 6.0)) -> TofFrame:
-    """Render drawpoint capture ``seed`` (deterministic) on a sensor of ``pixels`` over
-    the SR4030's field of view, ``distance`` (m) from the pile's toe."""
+                           noise_scale: float = 1.0, distance: tuple[float, float] = (3.0, 6.0),
+                           fov: tuple[float, float] = FOV_DEG) -> TofFrame:
+    """Render drawpoint capture ``seed`` (deterministic) on a sensor of ``pixels`` over a
+    field of view of ``fov`` (deg, across and down), ``distance`` (m) from the pile's toe."""
     width, height = pixels
     rng = np.random.default_rng(900_000 + seed)
     w = rng.uniform(3.8, 4.6)
@@ -138,7 +139,7 @@ def render_drawpoint_frame(seed: int, mound: bool | None = None, pixels: tuple[i
             if all(np.hypot(*(c_xy - s["centre"][:2])) > 0.55 * (d + s["d"]) for s in solids):
                 break
         solids.append(solid(rng, c_xy, d, is_mound, surface))
-    frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale,
+    frame = _render(rng, hm, x0, y0, cell, slope, surface, pos, rot, solids, width, height, noise_scale, fov,
                     walls=_walls(w, h_dp, h_drive, rng))
     # the floor beyond the toe: heightfield returns on flat ground in front of the pile
     world = np.nan_to_num(frame.xyz.reshape(-1, 3)) @ rot.T + pos

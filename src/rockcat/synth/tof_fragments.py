@@ -20,7 +20,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull
 
-from rockcat.synth.tof import HEIGHT, SENSOR_DISTANCE_M, WIDTH, TofFrame, _sensor, exposed_dims, focal, pixel_rays
+from rockcat.synth.tof import (FOV_DEG, HEIGHT, SENSOR_DISTANCE_M, WIDTH, TofFrame, _sensor, exposed_dims, focal,
+                               pixel_rays)
 
 CELL_M = 0.01  # deposition grid
 FINES_CELL = 2  # the fines' surface is drawn on every second deposition cell
@@ -150,9 +151,10 @@ def _grid_triangles(z_up: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray
 
 
 def render_fragment_frame(seed: int, mound: bool | None = None, pixels: tuple[int, int] = (WIDTH, HEIGHT),
-                          noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M) -> TofFrame:
+                          noise_scale: float = 1.0, distance: tuple[float, float] = SENSOR_DISTANCE_M,
+                          fov: tuple[float, float] = FOV_DEG) -> TofFrame:
     """Render the fragment pile of ``seed`` (deterministic) as an organized TOF frame on a
-    sensor of ``pixels`` (width, height; the SR4030's field of view), with ``noise_scale``
+    sensor of ``pixels`` (width, height) over a field of view of ``fov`` (deg), with ``noise_scale``
     x its range noise, from ``distance`` (m, a uniform range) off the heap's axis. Truth
     records every fragment of at least 0.15 m that the sensor sees; the oversize ones are
     those the evaluation's domain keeps (exposed largest dimension >= 0.4 m)."""
@@ -212,13 +214,14 @@ def render_fragment_frame(seed: int, mound: bool | None = None, pixels: tuple[in
     level = np.minimum(top, ndimage.zoom(coarse, n / coarse.shape[0], order=1)[:n, :n])
     below = ndimage.zoom(rng.uniform(*FINES_BELOW_M, size=(8, 8)), n / 8, order=1)[:n, :n]
     fines = np.maximum(base, ndimage.gaussian_filter(level, FINES_SMOOTH_M / CELL_M) - below)
-    xyz, inten, inst = _image(frags, fines, pos, rot, width, height, noise_scale, rng)
+    xyz, inten, inst = _image(frags, fines, pos, rot, width, height, fov, noise_scale, rng)
     s2w = np.eye(4)
     s2w[:3, :3], s2w[:3, 3] = rot, pos
     return TofFrame(xyz=xyz, intensity=inten, instance=inst, sensor_to_world=s2w,
-                    boulders=_truth(frags, fines, inst, pos, rot, width, height),
+                    boulders=_truth(frags, fines, inst, pos, rot, width, height, fov),
                     info={"pile": "fragments", "mound": want_mound, "heap_height_m": heap_h, "heap_radius_m": heap_r,
-                          "fragments": len(frags), "sensor_distance_m": float(np.hypot(pos[0], pos[1]))})
+                          "fragments": len(frags), "sensor_distance_m": float(np.hypot(pos[0], pos[1])),
+                          "fov_deg": [float(v) for v in fov]})
 
 
 def _world_hull(f: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -227,7 +230,7 @@ def _world_hull(f: dict) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([p[:, 0], p[:, 1], -p[:, 2]]), f["hull"].simplices
 
 
-def _image(frags, fines, pos, rot, width, height, noise_scale, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _image(frags, fines, pos, rot, width, height, fov, noise_scale, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Z-buffer the fragments and the fines into an organized frame with the SR4030-like
     amplitude, range noise, flying pixels at range jumps and stray returns; returns xyz
     (height, width, 3; sensor metres, NaN: no return), intensity and the truth instance."""
@@ -240,12 +243,12 @@ def _image(frags, fines, pos, rot, width, height, noise_scale, rng) -> tuple[np.
         ids.append(np.full(len(t), k, np.int64))
         base += len(v)
     sensor = (np.concatenate(verts) - pos) @ rot
-    fx, fy = focal(width, height)
+    fx, fy = focal(width, height, fov)
     rng_img = np.full((height, width), np.inf)
     id_img = np.zeros((height, width), np.int64)
     cos_img = np.zeros((height, width))
     _raster(sensor, np.concatenate(tris), np.concatenate(ids), width, height, fx, fy, rng_img, id_img, cos_img)
-    dirs_s = pixel_rays(width, height)
+    dirs_s = pixel_rays(width, height, fov)
     down = (dirs_s @ rot.T)[..., 2]
     t_ground = np.where(down > 1e-6, -pos[2] / np.maximum(down, 1e-6), np.inf)
     ground = ~np.isfinite(rng_img) & (t_ground < 15.0)  # flat ground beyond the grid
@@ -299,7 +302,7 @@ def _around(surface: np.ndarray, f: dict) -> float:
     return float(np.median(surface[ij[:, 0], ij[:, 1]]))
 
 
-def _truth(frags, fines, instance, pos, rot, width, height) -> list[dict]:
+def _truth(frags, fines, instance, pos, rot, width, height, fov) -> list[dict]:
     """Truth records (``tof.render_frame``'s fields) of the fragments of at least 0.15 m
     that the sensor sees: exposed = on the surface, above the fines and outside every
     other fragment."""
@@ -308,7 +311,7 @@ def _truth(frags, fines, instance, pos, rot, width, height) -> list[dict]:
     seen = np.bincount(flat, minlength=len(frags) + 1)
     centres = np.array([f["centre"] for f in frags])
     sizes = np.array([f["d"] for f in frags])
-    fx, fy = focal(width, height)
+    fx, fy = focal(width, height, fov)
     out = []
     for k, f in enumerate(frags, start=1):
         if f["d"] < 0.15 or seen[k] == 0:

@@ -31,7 +31,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from rockcat.synth.tof import TofFrame, pixel_rays, range_noise_m
+from rockcat.synth.tof import FOV_DEG, TofFrame, pixel_rays, range_noise_m
 
 EFFECTS = ("wet", "dust", "multipath", "machine")
 MACHINE = 5  # the truth's surface class of a machine part (tof_drawpoint.SURFACES)
@@ -77,7 +77,7 @@ def apply_site_effects(frame: TofFrame, effects: tuple[str, ...], seed: int, noi
     xyz = frame.xyz.astype(np.float64)
     rng_m = np.linalg.norm(xyz, axis=2)  # NaN where no return
     r_seen = rng_m.copy()
-    dirs = pixel_rays(w, h)  # every renderer's points lie along these rays
+    dirs = pixel_rays(w, h, frame.info.get("fov_deg", FOV_DEG))  # every renderer's points lie along these rays
     inten = frame.intensity.astype(np.float64)
     surface = frame.info.get("surface", np.zeros((h, w), np.int8))
     inst = frame.instance
