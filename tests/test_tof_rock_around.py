@@ -43,6 +43,35 @@ def test_walls_and_roof_are_found_and_the_pile_with_its_boulders_is_not():
     assert {k for k, _ in pieces} == {"wall", "roof"}
 
 
+def _opening():
+    """A drawpoint's opening as one connected piece of rough rock, five planes meeting at
+    its corners: the drive's wall facing the sensor with the opening cut into it, the
+    drive's roof over it, and the drawpoint's two side walls and roof inside."""
+    bumps = lambda a, b: 0.08 * np.sin(5 * a + 1) * np.cos(4 * b)  # noqa: E731 - blasted rock
+    s = 0.03
+    fx, fy = (a.ravel() for a in np.meshgrid(np.arange(-3.5, 3.5, s), np.arange(-2.6, 1.8, s)))
+    keep = ~((np.abs(fx) < 1.8) & (fy > -1.4))
+    face = np.column_stack([fx[keep], fy[keep], 6.0 + bumps(fx[keep], fy[keep])])
+    wy, wz = (a.ravel() for a in np.meshgrid(np.arange(-1.4, 1.8, s), np.arange(6.0, 9.0, s)))
+    left, right = (np.column_stack([side * 1.8 + bumps(wy, wz), wy, wz]) for side in (-1, 1))
+    rx, rz = (a.ravel() for a in np.meshgrid(np.arange(-1.8, 1.8, s), np.arange(6.0, 9.0, s)))
+    roof = np.column_stack([rx, -1.4 + bumps(rx, rz), rz])
+    dx, dz = (a.ravel() for a in np.meshgrid(np.arange(-3.5, 3.5, s), np.arange(3.5, 6.0, s)))
+    drive_roof = np.column_stack([dx, -2.6 + bumps(dx, dz), dz])
+    return {"face": face, "left wall": left, "right wall": right, "roof": roof, "drive roof": drive_roof}
+
+
+def test_every_plane_of_one_piece_bending_round_five_corners_is_found():
+    """Up to issue #33's wide-angle drawpoint, four planes a piece: the face and roofs
+    took them, and a side wall was left to seed a false boulder."""
+    parts = _opening()
+    found, pieces = rock_around(np.vstack(list(parts.values())), UP)
+    start = np.cumsum([0] + [len(v) for v in parts.values()])
+    share = {k: found[a:b].mean() for k, a, b in zip(parts, start[:-1], start[1:])}
+    assert all(v > 0.85 for v in share.values()), share
+    assert sorted(k for k, _ in pieces).count("wall") == 2
+
+
 def test_a_pile_alone_has_no_rock_around_it():
     pile, _, _ = _scene(1)
     found, pieces = rock_around(pile, UP)

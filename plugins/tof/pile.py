@@ -144,7 +144,7 @@ def _grow(points: np.ndarray, normals: np.ndarray, up: np.ndarray, piece: np.nda
     return idx[np.isin(label, np.unique(label[np.isin(idx, piece)]))]
 
 
-MAX_PLANES = 4  # planes taken from one connected piece at most
+MAX_PLANES = 8  # planes taken from one connected piece at most (a drawpoint's opening holds 5 or more)
 TRIALS = 60  # RANSAC proposals per plane
 
 

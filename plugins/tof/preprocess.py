@@ -181,7 +181,7 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m, pixel_pitch_rad=pitch)
 
 
-STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.4", params=PreprocessParams, run=run,
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.5", params=PreprocessParams, run=run,
               doc="intensity filter (500, or relative for other units), returns from no surface dropped, 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels, the rock around the pile",
               requires=("xyz", "intensity", "raw_index", "attrs.width", "attrs.height"),
               uses=("attrs.intensity_missing", "attrs.up", "attrs.up_from"),
