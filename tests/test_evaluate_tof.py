@@ -17,7 +17,7 @@ def _boulder(i, points, dims, mound=False, exposed=0.8, flush=False, range_m=3.0
 def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     boulders = [
         _boulder(1, list(range(0, 100)), [0.6, 0.5, 0.3]),               # found, dims 10 % over
-        _boulder(2, list(range(100, 200)), [0.5, 0.4, 0.3], flush=True, range_m=4.3),  # missed, flush, far
+        _boulder(2, list(range(100, 200)), [0.5, 0.4, 0.3], flush=True, range_m=8.0),  # missed, flush, far
         _boulder(3, list(range(200, 300)), [0.7, 0.6, 0.4], mound=True),  # a mound, reported
         _boulder(4, list(range(300, 340)), [0.3, 0.2, 0.1]),              # undersize: outside the domain
     ]
@@ -44,7 +44,8 @@ def test_tof_eval_counts_boulders_mounds_and_undersize_detections(tmp_path):
     anysize = rep[ANY_SIZE]
     assert (anysize["tp"], anysize["fp"], anysize["fn"]) == (1, 3, 1)
     assert rep["nearly flush"]["fn"] == 1 and rep["nearly flush"]["tp"] == 0
-    assert (rep["far (> 4 m)"]["tp"], rep["far (> 4 m)"]["fn"]) == (0, 1)  # the SR4030 measures to 5 m
+    assert (rep["far (> 4 m)"]["tp"], rep["far (> 4 m)"]["fn"]) == (0, 1)
+    assert (rep["beyond 7.5 m"]["tp"], rep["beyond 7.5 m"]["fn"], rep["beyond 7.5 m"]["precision"]) == (0, 1, None)
     assert rep["mounds"] == {"total": 1, "reported": 1}
     no_mounds = rep[NO_MOUNDS]  # the pile detection still counts, the mound does not
     assert (no_mounds["tp"], no_mounds["fp"], no_mounds["fn"]) == (1, 1, 1)

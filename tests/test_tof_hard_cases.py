@@ -56,14 +56,14 @@ def test_a_boulder_behind_the_crest_is_found_and_its_hidden_part_flagged(tmp_pat
 
 
 @pytest.mark.slow
-def test_a_far_boulder_is_found_at_6_5_m(tmp_path, face):
-    """At 6.5 m an SR4030 pixel spans 2.8 cm and the range noise is 1.3 cm. A 0.7 m
-    boulder there is found. The same boulder at 7.0 or 7.5 m is not: noise on its 0.07 m
-    crease normals reads as creases over 0.2 of it, and the crease test rejects it
-    (docs/quality.md, *TOF drawpoints*: what a test scaled by the noise costs)."""
+def test_a_far_boulder_is_found_at_7_5_m(tmp_path, face):
+    """At 7.5 m an SR4030 pixel spans 3.2 cm and the range noise is 1.4 cm. A 0.7 m
+    boulder there is found, though noise on its 0.07 m crease normals reads as creases
+    over 0.29-0.32 of it (the crease test's limit is 0.3; a 0.9 m boulder at 7.5 m reads
+    0.35 and is not found: docs/tof.md, *Crease test*)."""
     tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 3.0, (0.7, 0.6, 0.45), 0.3),
-                        sensor_at(3.5, 2.2, (0, 3.0, -2.0)))
-    assert tb["range_m"] > 6.3 and iou >= 0.5 and not det["occluded"]
+                        sensor_at(4.5, 2.2, (0, 3.0, -2.0)))
+    assert tb["range_m"] > 7.3 and iou >= 0.5 and not det["occluded"]
 
 
 @pytest.mark.slow

@@ -72,6 +72,22 @@ def test_every_plane_of_one_piece_bending_round_five_corners_is_found():
     assert sorted(k for k, _ in pieces).count("wall") == 2
 
 
+def test_a_wall_seen_along_its_length_is_linked_at_the_spacing_of_its_returns():
+    """An SR4030 (4.3 mrad pixels) sees a side wall 6 m off at 75-80 degrees incidence:
+    its returns lie 9 cm apart along it, more than ``link_m``. Linked within the spacing
+    a surface at the frame's steepest kept incidence has (pitch / cos 80 deg per metre),
+    the wall is one piece and found; the pile beside it stays pile."""
+    pile, _, _ = _scene(3)
+    bumps = lambda a, b: 0.08 * np.sin(5 * a + 1) * np.cos(4 * b)  # noqa: E731 - blasted rock
+    wy, wz = (a.ravel() for a in np.meshgrid(np.arange(-1.6, 1.8, 0.03), np.arange(4.0, 8.0, 0.09)))
+    wall = np.column_stack([1.95 + bumps(wy, wz), wy, wz])
+    pts = np.vstack([pile, wall])
+    for step, want in ((0.0, False), (0.00432 / np.cos(np.radians(80.0)), True)):
+        found, _ = rock_around(pts, UP, grazing_step=step)
+        assert (found[len(pile):].mean() > 0.8) == want, (step, found[len(pile):].mean())
+        assert found[: len(pile)].mean() < 0.02
+
+
 def test_a_pile_alone_has_no_rock_around_it():
     pile, _, _ = _scene(1)
     found, pieces = rock_around(pile, UP)
@@ -134,6 +150,6 @@ def test_a_rib_of_the_wall_is_taken_with_the_wall(monkeypatch):
     on_sides = np.r_[np.zeros(len(pts) - len(sides), bool), np.ones(len(sides), bool)]
     found, _ = rock_around(pts, UP)
     assert found[on_sides].mean() > 0.97 and found[: len(pile)].mean() < 0.02
-    monkeypatch.setattr(pile_module, "_grow", lambda points, normals, up, piece, centre, normal, p: piece)
+    monkeypatch.setattr(pile_module, "_grow", lambda points, normals, up, piece, centre, normal, p, link: piece)
     plane_only, _ = rock_around(pts, UP)
     assert plane_only[on_sides].mean() < 0.75  # the plane alone leaves a third of them

@@ -50,7 +50,7 @@ Candidates passing the paper's test claim their points first (feature sizes larg
 first); those accepted by protrusion alone come after, the largest first, so that a
 piece of a boulder found at a larger feature size does not claim it before the whole.
 
-Beyond the paper, since 1.13: a candidate more than ``max_crease_share`` (0.2; 0.3 until 1.15) of
+Beyond the paper, since 1.13: a candidate more than ``max_crease_share`` (0.3; 0.2 in 1.15) of
 whose points meet a neighbour within ``jump_voxels`` (2.5) coarse voxels (0.075 m) in
 a concave crease — normals converging by more than ``concavity_deg`` (10 deg) along
 the line joining them, tof/segment's concave-split test on the crease normals of
@@ -58,8 +58,7 @@ tof/preprocess — is a cluster of fragments whose junctions the split did not c
 through. One convex boulder has hardly any such points (a sphere's cap none; the
 median share over 208 boulders found on two fragment-pile sets 0.06), while each
 junction of a cluster adds a band of them (four touching 0.3 m caps: 0.36; the 40
-false positives of those sets 0.17, 16 of them over 0.3 against 4 boulders; on drawpoint
-frames lumps of cobbles at 5-8 m 0.15-0.20, their boulders 0.07: docs/tof.md). Set 0 to
+false positives of those sets 0.17, 16 of them over 0.3 against 4 boulders: docs/tof.md). Set 0 to
 turn the test off, or raise it, for boulders with rough, pitted fracture faces.
 
 Optional, off by default: a candidate whose visible part is a sheet — its
@@ -114,7 +113,7 @@ class ClassifyParams:
     min_ring_points: int = field(default=30, metadata={"help": "a ring of fewer coarse points is widened, then gives no protrusion verdict"})
     wide_ring_m: float = field(default=0.3, metadata={"help": "a sparse ring is taken out to this width (m; <= ring_m: not widened)"})
     min_flatness: float = field(default=0.0, metadata={"help": "smallest/largest principal extent at least (0: off)"})
-    max_crease_share: float = field(default=0.2, metadata={"help": "share of points on a concave crease at most (0: off)"})
+    max_crease_share: float = field(default=0.3, metadata={"help": "share of points on a concave crease at most (0: off)"})
     jump_voxels: float = field(default=2.5, metadata={"help": "crease test: neighbours within this (x coarse voxel), as in tof/segment"})
     concavity_deg: float = field(default=10.0, metadata={"help": "crease test: normals converging by more (deg)"})
     intensity_test: bool = field(default=False, metadata={"help": "reject low-reflectivity (dirt) candidates"})
@@ -287,7 +286,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.15", params=ClassifyParams, run=run,
+STAGE = Stage(name="mm-classify", slot="tof/classify", version="1.16", params=ClassifyParams, run=run,
               doc="false-candidate test (mean score > 1 sigma of the pile), protrusion and crease tests, sizes largest first, optional intensity test",
               requires=("cxyz", "score", "pile_score_std", "cand_size", "cand_points"),
               moved=(("rock_around", "since mm-classify 1.15 it is [tof.preprocess] rock_around (the rock around "

@@ -153,12 +153,19 @@ def voxel_grid(points: np.ndarray, size: float, *extra: np.ndarray) -> tuple[np.
     return mean(points), inverse, [mean(e) for e in extra]
 
 
-def components(points: np.ndarray, radius: float, subset: np.ndarray) -> np.ndarray:
-    """Return Euclidean component labels (0..k-1) of ``points[subset]`` linked within ``radius``."""
+def components(points: np.ndarray, radius: float | np.ndarray, subset: np.ndarray) -> np.ndarray:
+    """Return Euclidean component labels (0..k-1) of ``points[subset]`` linked within
+    ``radius`` (m; or per point of ``points``, a pair linked within the smaller of its two)."""
     pts = points[subset]
     if len(pts) == 0:
         return np.zeros(0, np.int64)
-    i, j = pairs_within(pts, radius)
+    if np.ndim(radius):
+        r = np.asarray(radius, float)[subset]
+        i, j = pairs_within(pts, float(r.max()))
+        keep = np.linalg.norm(pts[i] - pts[j], axis=1) <= np.minimum(r[i], r[j])
+        i, j = i[keep], j[keep]
+    else:
+        i, j = pairs_within(pts, radius)
     g = sparse.coo_matrix((np.ones(len(i), bool), (i, j)), shape=(len(pts), len(pts)))
     return connected_components(g, directed=False)[1]
 

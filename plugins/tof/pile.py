@@ -62,13 +62,13 @@ class WallParams:
 MAX_ROCK_AROUND_FRAME = 0.7  # the rock around a pile takes at most this share of a frame (drawpoints: 0.3-0.45)
 
 
-def pile_mask(points: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, str | None]:
+def pile_mask(points: np.ndarray, up: np.ndarray, grazing_step: float = 0.0) -> tuple[np.ndarray, str | None]:
     """Return which coarse ``points`` (n, 3, sensor frame, m) are the rock around the pile
-    (bool, n; :func:`rock_around`) and the scene note saying what was found, or None when
-    nothing was. A search that would take more than ``MAX_ROCK_AROUND_FRAME`` of the frame
-    is declined (the pile itself looks like a wall: its up is wrong, or there is no pile)
-    and says so."""
-    around, pieces = rock_around(points, up)
+    (bool, n; :func:`rock_around`, ``grazing_step`` as there) and the scene note saying
+    what was found, or None when nothing was. A search that would take more than
+    ``MAX_ROCK_AROUND_FRAME`` of the frame is declined (the pile itself looks like a wall:
+    its up is wrong, or there is no pile) and says so."""
+    around, pieces = rock_around(points, up, grazing_step=grazing_step)
     if len(around) and around.mean() > MAX_ROCK_AROUND_FRAME:
         return np.zeros(len(points), bool), (
             f"pile: the rock-around search would take {around.mean():.0%} of the frame as walls or roof; "
@@ -80,11 +80,18 @@ def pile_mask(points: np.ndarray, up: np.ndarray) -> tuple[np.ndarray, str | Non
                     f"({kinds}; steep and flat at a boulder's scale): no seed, candidate or boulder there")
 
 
-def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams()
+def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams(), grazing_step: float = 0.0
                 ) -> tuple[np.ndarray, list[tuple[str, int]]]:
     """Return, for coarse ``points`` (n, 3, sensor frame, m; the sensor at the origin)
     and the pile's ``up``, which points lie on the rock around the pile (bool, n) and the
-    pieces found as (kind, points) with kind ``wall``, ``roof`` or ``face``."""
+    pieces found as (kind, points) with kind ``wall``, ``roof`` or ``face``.
+
+    ``grazing_step``: the spacing of neighbouring returns on a surface seen at the
+    steepest incidence the frame keeps, per metre of range (pixel pitch / cos(incidence);
+    0 for an unorganized frame). Steep points are linked within ``link_m`` or within that
+    spacing at their range, whichever is wider: a side wall seen along its length from
+    6 m by an SR4030 has its returns 8 cm apart, more than ``link_m``, and fell apart
+    into pieces too small to be taken."""
     o3d = open3d()
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -103,7 +110,11 @@ def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams()
     steep = np.flatnonzero(normals @ u < np.cos(np.radians(p.steep_deg)))
     if steep.size < p.min_points:
         return out, found
-    pairs = cKDTree(points[steep]).query_pairs(p.link_m, output_type="ndarray")
+    link = _link(points, p.link_m, grazing_step)
+    ps = points[steep]
+    pairs = cKDTree(ps).query_pairs(float(link[steep].max()), output_type="ndarray")
+    pairs = pairs[np.linalg.norm(ps[pairs[:, 0]] - ps[pairs[:, 1]], axis=1)
+                  <= np.minimum(link[steep][pairs[:, 0]], link[steep][pairs[:, 1]])]
     ns = normals[steep]
     pairs = pairs[np.einsum("ij,ij->i", ns[pairs[:, 0]], ns[pairs[:, 1]]) >= np.cos(np.radians(p.bend_deg))]
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(steep.size, steep.size))
@@ -121,17 +132,23 @@ def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams()
             plane = _kind(points[piece], u, p)
             if plane:
                 kind, centre, normal = plane
-                grown = _grow(points, normals, u, piece, centre, normal, p)
+                grown = _grow(points, normals, u, piece, centre, normal, p, link)
                 found.append((kind, int((~out[grown]).sum())))
                 out[grown] = True
     return out, found
 
 
+def _link(points: np.ndarray, link_m: float, grazing_step: float) -> np.ndarray:
+    """Return each point's linking distance (m): ``link_m``, or the spacing of returns on a
+    surface seen at a grazing angle at its range (``grazing_step`` x range) when wider."""
+    return np.maximum(link_m, grazing_step * np.linalg.norm(points, axis=1))
+
+
 def _grow(points: np.ndarray, normals: np.ndarray, up: np.ndarray, piece: np.ndarray, centre: np.ndarray,
-          normal: np.ndarray, p: WallParams) -> np.ndarray:
+          normal: np.ndarray, p: WallParams, link: np.ndarray) -> np.ndarray:
     """Return ``piece`` (indices of a plane found as rock around the pile, through
     ``centre`` with unit ``normal``) grown over the points connected to it (within
-    ``link_m``) that lie in its slab (within half of ``max_thickness_m`` of its plane) and
+    their ``link`` distances, m) that lie in its slab (within half of ``max_thickness_m`` of its plane) and
     are steeper than a pile's face can be at rest (normals more than ``grow_steep_deg``
     from up): the bumps of blasted rock tilt the boulder-scale normals of a wall by up to
     40 degrees, and strips of it were left between the pieces found, where the oversize
@@ -140,7 +157,7 @@ def _grow(points: np.ndarray, normals: np.ndarray, up: np.ndarray, piece: np.nda
     near &= normals @ up < np.cos(np.radians(p.grow_steep_deg))
     near[piece] = True
     idx = np.flatnonzero(near)
-    label = components(points, p.link_m, idx)
+    label = components(points, link, idx)
     return idx[np.isin(label, np.unique(label[np.isin(idx, piece)]))]
 
 

@@ -88,7 +88,7 @@ class PreprocessParams:
     coarse_voxel_m: float = field(default=0.03, metadata={"help": "second voxel grid (m)"})
     crease_radius_m: float = field(default=0.07, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
     scatter_filter: bool = field(default=True, metadata={"help": "drop returns from no surface (dust, spray, flying pixels): fewer than min_surface_neighbours of the 8 neighbours within the slope and noise tolerance (tof/scatter.py; organized frames; ours)"})
-    max_incidence_deg: float = field(default=80.0, metadata={"help": "scatter filter: the steepest incidence a surface keeps its neighbours at (deg)"})
+    max_incidence_deg: float = field(default=80.0, metadata={"help": "the steepest incidence a surface keeps its returns at (deg): the scatter filter's slope tolerance, and how far apart the rock-around search links returns on a wall seen along its length"})
     min_surface_neighbours: int = field(default=1, metadata={"help": "scatter filter: neighbours on the same surface a return needs (1: a lone return is dropped, a flying pixel along a depth edge kept)"})
     rock_around: bool = field(default=True, metadata={"help": "find the rock around the pile (walls, roof, brow: tof/pile.py) before any boulder; no seed, candidate or boulder there (ours)"})
 
@@ -168,7 +168,8 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
                                  "(capture.json sensor_to_world and world_up give it)")
     elif p.rock_around:
         up = state_attrs.up(state) if "up" in state.attrs else -coarse.mean(axis=0)
-        not_pile, found = pile_mask(coarse, up)
+        grazing = pitch / np.cos(np.radians(p.max_incidence_deg))  # return spacing per metre at that incidence
+        not_pile, found = pile_mask(coarse, up, grazing)
         if found:
             state = with_note(state, found)
     return state.assign(
@@ -181,7 +182,7 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m, pixel_pitch_rad=pitch)
 
 
-STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.5", params=PreprocessParams, run=run,
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.6", params=PreprocessParams, run=run,
               doc="intensity filter (500, or relative for other units), returns from no surface dropped, 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels, the rock around the pile",
               requires=("xyz", "intensity", "raw_index", "attrs.width", "attrs.height"),
               uses=("attrs.intensity_missing", "attrs.up", "attrs.up_from"),

@@ -56,6 +56,13 @@ no watershed onto it (since 1.6). Before, rough walls above the pile took the fi
 and up to all ``max_objects`` candidates of a size, and the pile's boulders below them
 were never seeded.
 
+``max_objects`` is 40 since 1.7 (the paper's N is 10). Seeds go from the highest point
+down, and on a pile whose cobbles lie in one layer on its face those cobbles pass the
+1 sigma count as well: ten of them above a boulder used up a feature size's budget, and
+the boulder below was never seeded there (the end-on slab of
+``tests/test_tof_hard_cases.py``). Forty leaves the project's sets as they were (one
+false positive more over six) at 0.19 s more per SR4030 frame (0.83 -> 1.02 s).
+
 Candidates go to ``tof/classify``: ``cand_size`` (m), ``cand_points`` (coarse indices).
 """
 
@@ -77,9 +84,9 @@ from rockcat.plugins.tof.neighbours import (components, concave_pairs, graph_com
 
 @dataclass(frozen=True)
 class SegmentParams:
-    """Segmentation parameters (McKinnon & Marshall defaults)."""
+    """Segmentation parameters (McKinnon & Marshall defaults but ``max_objects``)."""
 
-    max_objects: int = field(default=10, metadata={"help": "candidates per feature size"})
+    max_objects: int = field(default=40, metadata={"help": "candidates per feature size (the paper: 10)"})
     jump_voxels: float = field(default=2.5, metadata={"help": "watershed / cluster link distance (x coarse voxel)"})
     max_rise: float = field(default=0.10, metadata={"help": "watershed: largest allowed rise (fraction of |score|)"})
     boundary_size_m: float = field(default=0.1, metadata={"help": "small scale for boundary removal (m)"})
@@ -286,7 +293,7 @@ def run(state: xr.Dataset, p: SegmentParams) -> xr.Dataset:
     )
 
 
-STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.6", params=SegmentParams, run=run,
+STAGE = Stage(name="mm-segment", slot="tof/segment", version="1.7", params=SegmentParams, run=run,
               doc="seeded watershed, boundary removal, central cluster, Algorithms 2 and 3, per feature size",
               requires=("cxyz", "cnormal", "score", "pile_score_std", "attrs.up"),
               uses=("ccrease_normal", "not_pile", "attrs.coarse_voxel_m"),

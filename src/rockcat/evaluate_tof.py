@@ -53,10 +53,15 @@ def _iou(a: set[int], b: set[int]) -> float:
 
 
 def evaluate_tof(files, by_scene, scenes, min_size_m: float = MIN_SIZE_M, min_exposed: float = MIN_EXPOSED,
-                 min_visible_points: int = MIN_VISIBLE_POINTS, far_m: float = 4.0) -> dict:
-    """Return per-subset tallies and the median principal-dimension error."""
+                 min_visible_points: int = MIN_VISIBLE_POINTS, far_m: float = 4.0,
+                 beyond_m: float = 7.5) -> dict:
+    """Return per-subset tallies and the median principal-dimension error. Recall alone
+    is reported for the hard subsets: nearly flush, partly hidden or edge-on, farther than
+    ``far_m`` and farther than ``beyond_m`` (m; an SR4030's pixels span 3.3 cm and its
+    range noise is 1.4 cm there, where crease normals turn with the noise)."""
     tallies: dict[str, Tally] = {}
     far = f"far (> {far_m:g} m)"
+    beyond = f"beyond {beyond_m:g} m"
     dim_err: list[float] = []
     # by what the catalogue says of each dimension: across the line of sight with the whole
     # outline in view (signed), across with part of it hidden or out of frame (signed), the depth
@@ -126,7 +131,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = MIN_SIZE_M, min_ex
             hard = [k for k, is_hard in (
                 ("nearly flush", b["flush"]),
                 ("partly hidden / edge-on", b["pixels_alone"] and b["visible_points"] / b["pixels_alone"] < 0.5),
-                (far, b["range_m"] > far_m)) if is_hard]
+                (far, b["range_m"] > far_m), (beyond, b["range_m"] > beyond_m)) if is_hard]
             for k in ["all", ANY_SIZE, NO_MOUNDS] + (hard or [CLEAR]):
                 add(k, one)
         for j in range(len(det_sets)):
@@ -136,7 +141,7 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = MIN_SIZE_M, min_ex
                     add("all", Tally(fp=1))
                     add(NO_MOUNDS, Tally(fp=1))
                     around_fp += bool(around) and len(det_sets[j] & around) > 0.5 * len(det_sets[j])
-    recall_only = [CLEAR, "nearly flush", "partly hidden / edge-on", far]  # subsets of the truth
+    recall_only = [CLEAR, "nearly flush", "partly hidden / edge-on", far, beyond]  # subsets of the truth
     order = ["all", ANY_SIZE, NO_MOUNDS] + recall_only
     out = {k: tallies[k].report() for k in order if k in tallies}
     for k, v in out.items():

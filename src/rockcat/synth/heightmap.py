@@ -34,18 +34,25 @@ def add_cobbles(hm: np.ndarray, x0: float, y0: float, cell: float, rng: np.rando
                 radius_span: tuple[float, float]) -> np.ndarray:
     """Return the Z-down heights ``hm`` (grid at ``x0``, ``y0`` of ``cell`` m) with up to
     ``count`` cobbles on them: domes of radius drawn in ``radius_span`` (m), 0.6 of it
-    tall, centred in ``x_span`` x ``y_span`` and resting on the surface there; a centre
-    where the surface is under 2 cm (off the pile) gets none."""
+    tall, centred in ``x_span`` x ``y_span``, each lying on the face ``hm`` beneath it
+    (one layer, as the heap renderer lays them: a cobble follows the slope under it and
+    stands on no other, for a stack of cobbles on a face at its angle of repose rolls
+    off); a centre where the face is under 2 cm (off the pile) gets none. Until
+    2026-12-24 each dome stood level at its centre's height with earlier cobbles
+    included, so that on a 38-degree face cobbles of 0.3 m at most stacked into towers
+    up to 1 m tall with ledges of 0.6 m: lumps no geometry tells from boulders."""
+    face = np.asarray(hm, dtype=float)
+    out = face.copy()
     gx, gy = np.meshgrid(x0 + cell * np.arange(hm.shape[1]), y0 + cell * np.arange(hm.shape[0]))
     for _ in range(count):
         cx, cy = rng.uniform(*x_span), rng.uniform(*y_span)
         cr = rng.uniform(*radius_span)
-        d2 = ((gx - cx) ** 2 + (gy - cy) ** 2) / cr**2
-        base = float(sample(hm, x0, y0, cell, cx, cy)) if cx > x0 and cy > y0 else 0.0
+        base = float(sample(face, x0, y0, cell, cx, cy)) if cx > x0 and cy > y0 else 0.0
         if base <= 0.02:
             continue
-        hm = np.maximum(hm, np.where(d2 < 1, base + cr * 0.6 * np.sqrt(np.clip(1 - d2, 0, None)), 0))
-    return hm
+        d2 = ((gx - cx) ** 2 + (gy - cy) ** 2) / cr**2
+        out = np.maximum(out, np.where(d2 < 1, face + cr * 0.6 * np.sqrt(np.clip(1 - d2, 0, None)), 0))
+    return out
 
 
 @nb.njit(cache=True)
