@@ -56,13 +56,13 @@ def test_a_boulder_behind_the_crest_is_found_and_its_hidden_part_flagged(tmp_pat
 
 
 @pytest.mark.slow
-def test_a_far_boulder_is_found_at_7_5_m(tmp_path, face):
-    """At 7.5 m an SR4030 pixel spans 3.2 cm and the range noise is 1.4 cm. A 0.7 m
-    boulder there is found, though noise on its 0.07 m crease normals reads as creases
-    over 0.29-0.32 of it (the crease test's limit is 0.3; a 0.9 m boulder at 7.5 m reads
-    0.35 and is not found: docs/tof.md, *Crease test*)."""
-    tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 3.0, (0.7, 0.6, 0.45), 0.3),
-                        sensor_at(4.5, 2.2, (0, 3.0, -2.0)))
+@pytest.mark.parametrize("dims", [(0.7, 0.6, 0.45), (0.9, 0.8, 0.6)])
+def test_a_far_boulder_is_found_at_7_5_m(tmp_path, face, dims):
+    """At 7.5 m an SR4030 pixel spans 3.2 cm and the range noise is 1.4 cm: it would tilt
+    the 0.07 m crease normals by 6 degrees and read as creases over a third of a smooth
+    boulder, so there the crease normals are the 0.1 m ones (``crease_noise_tilt_deg``).
+    Until mm-preprocess 1.7 the 0.9 m boulder read 0.35 and was rejected."""
+    tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 3.0, dims, 0.3), sensor_at(4.5, 2.2, (0, 3.0, -2.0)))
     assert tb["range_m"] > 7.3 and iou >= 0.5 and not det["occluded"]
 
 

@@ -30,7 +30,11 @@ neighbourhood spans both sides of the crease where two boulders meet and blurs a
 20-degree crease below the 10-degree test (``tests/test_tof_crease_normals.py``).
 Smaller is sharper but noisier: a PCA normal's noise grows as the range noise over
 radius^2; at 0.05 m, frames with twice the SR4030's range noise grew false creases
-that split boulders, at 0.07 m they did not (docs/quality.md, session 16). The k-d
+that split boulders, at 0.07 m they did not (docs/quality.md, session 16). Far off the
+same noise turns them anyway (an SR4030 at 7.5 m: 1.4 cm of noise over 3.2 cm pixels,
+6 degrees): since 1.7, where the tilt the frame's measured noise predicts for a
+``crease_radius_m`` normal (:func:`normal_noise_tilt_rad`) passes
+``crease_noise_tilt_deg`` (5 deg), the crease normal is the ``normal_radius_m`` one. The k-d
 tree of the coarse points is rebuilt where needed (it is cheap and not serialisable
 state).
 
@@ -66,8 +70,8 @@ from rockcat.plugin import Stage, with_note
 from rockcat.plugins.tof.neighbours import voxel_grid
 from rockcat.plugins.tof.open3d_threads import open3d
 from rockcat.plugins.tof.pile import pile_mask
-from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad
-from rockcat.plugins.tof.scatter import surface_returns
+from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad, range_image
+from rockcat.plugins.tof.scatter import relative_noise, surface_returns
 
 SCATTER_NOTE_SHARE = 0.1  # a frame's notes name the returns from no surface when more than this share
                           # (stray returns and flying pixels at depth edges make 3-8 % of a clear frame)
@@ -87,10 +91,21 @@ class PreprocessParams:
     min_neighbours: int = field(default=5, metadata={"help": "neighbours a point needs for a normal"})
     coarse_voxel_m: float = field(default=0.03, metadata={"help": "second voxel grid (m)"})
     crease_radius_m: float = field(default=0.07, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
+    crease_noise_tilt_deg: float = field(default=5.0, metadata={"help": "where the range noise would tilt a crease normal by more (deg, predicted from the frame's noise and pixel pitch), the crease normal is the normal_radius_m one (0: never; organized frames; ours)"})
     scatter_filter: bool = field(default=True, metadata={"help": "drop returns from no surface (dust, spray, flying pixels): fewer than min_surface_neighbours of the 8 neighbours within the slope and noise tolerance (tof/scatter.py; organized frames; ours)"})
     max_incidence_deg: float = field(default=80.0, metadata={"help": "the steepest incidence a surface keeps its returns at (deg): the scatter filter's slope tolerance, and how far apart the rock-around search links returns on a wall seen along its length"})
     min_surface_neighbours: int = field(default=1, metadata={"help": "scatter filter: neighbours on the same surface a return needs (1: a lone return is dropped, a flying pixel along a depth edge kept)"})
     rock_around: bool = field(default=True, metadata={"help": "find the rock around the pile (walls, roof, brow: tof/pile.py) before any boulder; no seed, candidate or boulder there (ours)"})
+
+
+def normal_noise_tilt_rad(range_m: np.ndarray, noise_rel: float, pitch_rad: float, radius_m: float) -> np.ndarray:
+    """Return the tilt (radians, one sigma) that range noise gives a PCA normal fitted over
+    ``radius_m`` at ``range_m`` (m) on a frame with range noise ``noise_rel`` x range and
+    neighbouring rays ``pitch_rad`` apart: a plane fitted to the N = pi R^2 / s^2 returns of
+    a disc of radius R, s = range x pitch apart, each off by sigma = noise_rel x range,
+    tilts by about 2 sigma / (R sqrt(N)) = 2 sigma s / (sqrt(pi) R^2)."""
+    r = np.asarray(range_m, float)
+    return 2.0 * noise_rel * pitch_rad * r**2 / (np.sqrt(np.pi) * radius_m**2)
 
 
 def normals_toward(points: np.ndarray, radius: float, viewpoint: np.ndarray) -> np.ndarray:
@@ -125,8 +140,10 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     keep = np.ones(len(xyz), bool) if missing else state["intensity"].values >= threshold
     raw, width, height = state["raw_index"].values, int(state.attrs["width"]), int(state.attrs["height"])
     pitch = pixel_pitch_rad(xyz, raw, width, height)  # measured once: tof/shape reads it too
+    noise_rel = 0.0  # the frame's range noise over range, read off the pixel grid
     if p.scatter_filter:
         surface, fig = surface_returns(xyz, raw, width, height, p.max_incidence_deg, p.min_surface_neighbours, pitch)
+        noise_rel = fig["noise_rel"]
         if (~surface).mean() > SCATTER_NOTE_SHARE:
             state = with_note(state, f"scatter: {int((~surface).sum())} of {len(xyz)} returns lie on no surface "
                                      f"(dust, spray or flying pixels: fewer than {p.min_surface_neighbours} of 8 "
@@ -153,6 +170,12 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     remap = -np.ones(len(fine), np.int64)
     remap[fine_keep] = np.arange(fine_keep.size)
     sharp = normals_toward(fine, p.crease_radius_m, np.zeros(3))
+    if p.crease_noise_tilt_deg > 0 and pitch > 0:
+        if not p.scatter_filter:
+            noise_rel = relative_noise(range_image(xyz, raw, width, height))
+        tilt = normal_noise_tilt_rad(np.linalg.norm(fine, axis=1), noise_rel, pitch, p.crease_radius_m)
+        noisy = tilt > np.radians(p.crease_noise_tilt_deg)
+        sharp[noisy] = normals[noisy]
     coarse, coarse_of_fine, (cn, ci, cs) = voxel_grid(fine[fine_keep], p.coarse_voxel_m, normals[fine_keep],
                                                       fint[fine_keep], sharp[fine_keep])
     cn /= np.maximum(np.linalg.norm(cn, axis=1, keepdims=True), 1e-12)
@@ -182,7 +205,7 @@ def run(state: xr.Dataset, p: PreprocessParams) -> xr.Dataset:
     ).assign_attrs(coarse_voxel_m=p.coarse_voxel_m, pixel_pitch_rad=pitch)
 
 
-STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.6", params=PreprocessParams, run=run,
+STAGE = Stage(name="mm-preprocess", slot="tof/preprocess", version="1.7", params=PreprocessParams, run=run,
               doc="intensity filter (500, or relative for other units), returns from no surface dropped, 1 cm voxels, normals (0.1 m, >= 5 neighbours, toward the sensor; 0.07 m crease normals), 3 cm voxels, the rock around the pile",
               requires=("xyz", "intensity", "raw_index", "attrs.width", "attrs.height"),
               uses=("attrs.intensity_missing", "attrs.up", "attrs.up_from"),
