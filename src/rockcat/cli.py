@@ -253,9 +253,9 @@ def cmd_synth(args) -> int:
     from rockcat.synth.archive import synth
 
     t0 = time.perf_counter()
-    given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "fov": args.tof_fov, "noise_scale": args.tof_noise_scale,
-             "distance": args.tof_distance, "intensity_units": args.tof_intensity, "pile": args.tof_pile,
-             "effects": args.tof_effects}
+    given = {"stereo_noise": args.stereo_noise, "pixels": args.tof_pixels, "fov": args.tof_fov,
+             "noise_scale": args.tof_noise_scale, "distance": args.tof_distance,
+             "intensity_units": args.tof_intensity, "pile": args.tof_pile, "effects": args.tof_effects}
     res = synth(Path(args.out), args.rover, args.tof, args.seed, args.size, args.quicklook,
                 **{k: v for k, v in given.items() if v is not None})
     dt = time.perf_counter() - t0

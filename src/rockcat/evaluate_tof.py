@@ -57,8 +57,8 @@ def evaluate_tof(files, by_scene, scenes, min_size_m: float = MIN_SIZE_M, min_ex
                  beyond_m: float = 7.5) -> dict:
     """Return per-subset tallies and the median principal-dimension error. Recall alone
     is reported for the hard subsets: nearly flush, partly hidden or edge-on, farther than
-    ``far_m`` and farther than ``beyond_m`` (m; an SR4030's pixels span 3.3 cm and its
-    range noise is 1.4 cm there, where crease normals turn with the noise)."""
+    ``far_m`` and farther than ``beyond_m`` (m; an SR4030's pixels span 3.2 cm and its
+    range noise is 1.4 cm there: about its reach for boulders of 0.4-0.6 m)."""
     tallies: dict[str, Tally] = {}
     far = f"far (> {far_m:g} m)"
     beyond = f"beyond {beyond_m:g} m"
