@@ -10,11 +10,18 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 
-def pairs_within(points: np.ndarray, radius: float, tree: cKDTree | None = None) -> tuple[np.ndarray, np.ndarray]:
+def pairs_within(points: np.ndarray, radius: float | np.ndarray,
+                 tree: cKDTree | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Return (i, j) index arrays of all ordered pairs with |p_i - p_j| <= radius, i == j
-    included (every point is its own neighbour)."""
+    included (every point is its own neighbour); ``radius`` (m) one for all, or one per
+    point, a pair then within the smaller of its two."""
     tree = tree or cKDTree(points)
-    pq = tree.query_pairs(radius, output_type="ndarray")
+    if np.ndim(radius):
+        r = np.asarray(radius, float)
+        pq = tree.query_pairs(float(r.max()) if len(r) else 0.0, output_type="ndarray")
+        pq = pq[np.linalg.norm(points[pq[:, 0]] - points[pq[:, 1]], axis=1) <= np.minimum(r[pq[:, 0]], r[pq[:, 1]])]
+    else:
+        pq = tree.query_pairs(radius, output_type="ndarray")
     n = len(points)
     self_ = np.arange(n)
     i = np.concatenate([pq[:, 0], pq[:, 1], self_])
@@ -159,13 +166,7 @@ def components(points: np.ndarray, radius: float | np.ndarray, subset: np.ndarra
     pts = points[subset]
     if len(pts) == 0:
         return np.zeros(0, np.int64)
-    if np.ndim(radius):
-        r = np.asarray(radius, float)[subset]
-        i, j = pairs_within(pts, float(r.max()))
-        keep = np.linalg.norm(pts[i] - pts[j], axis=1) <= np.minimum(r[i], r[j])
-        i, j = i[keep], j[keep]
-    else:
-        i, j = pairs_within(pts, radius)
+    i, j = pairs_within(pts, np.asarray(radius, float)[subset] if np.ndim(radius) else radius)
     g = sparse.coo_matrix((np.ones(len(i), bool), (i, j)), shape=(len(pts), len(pts)))
     return connected_components(g, directed=False)[1]
 

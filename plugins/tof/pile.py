@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rockcat.plugins.tof.neighbours import components
+from rockcat.plugins.tof.neighbours import components, pairs_within
 from rockcat.plugins.tof.open3d_threads import open3d
 
 
@@ -95,7 +95,6 @@ def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams()
     o3d = open3d()
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
 
     n = len(points)
     out = np.zeros(n, bool)
@@ -111,10 +110,7 @@ def rock_around(points: np.ndarray, up: np.ndarray, p: WallParams = WallParams()
     if steep.size < p.min_points:
         return out, found
     link = _link(points, p.link_m, grazing_step)
-    ps = points[steep]
-    pairs = cKDTree(ps).query_pairs(float(link[steep].max()), output_type="ndarray")
-    pairs = pairs[np.linalg.norm(ps[pairs[:, 0]] - ps[pairs[:, 1]], axis=1)
-                  <= np.minimum(link[steep][pairs[:, 0]], link[steep][pairs[:, 1]])]
+    pairs = np.column_stack(pairs_within(points[steep], link[steep]))
     ns = normals[steep]
     pairs = pairs[np.einsum("ij,ij->i", ns[pairs[:, 0]], ns[pairs[:, 1]]) >= np.cos(np.radians(p.bend_deg))]
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(steep.size, steep.size))
