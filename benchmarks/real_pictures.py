@@ -5,14 +5,15 @@ against rockcat's pixel model, in one run, through ``rockcat run`` and ``rockcat
 
 For each set (``ai4mars``: MSL Navcam thumbnails with big-rock labels; ``marsscapes``:
 Mastcam panoramas with dense terrain labels) and each method (``paper``: every small
-non-shadow mean-shift segment a rock, Di et al.'s rule without XYZ; ``pixels``: the
-default), the pictures are catalogued by ``rockcat run`` with a configuration that sets
+non-shadow mean-shift segment a rock, Di et al.'s rule without XYZ; ``pixels, no gate``:
+the pixel model alone; ``pixels``: the default, the pixel model with the context gate),
+the pictures are catalogued by ``rockcat run`` with a configuration that sets
 ``[rover.classify] image_method``, and the catalogue is scored against the labels by
 ``rockcat eval`` (``rockcat.evaluate_labels``). Printed: pixel precision / recall / F1 /
 IoU, rock-level recall / precision / F1, the share of detected pixels on open terrain
 and on terrain far from any rock label, the median seconds per picture from the scenes
 table, and, for the pixel model, the same figures over the held-out split only (the
-pictures ``training/train_rock_pixels.py`` never trained on).
+pictures ``training/train_rock_pixels.py`` and ``train_rock_context.py`` never trained on).
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ import tempfile
 from pathlib import Path
 
 SETS = ("ai4mars", "marsscapes")
-METHODS = ("paper", "pixels")
+METHODS = {"paper": 'image_method = "paper"\n',
+           "pixels, no gate": 'image_method = "pixels"\npixel_context_gate = 0.0\n',
+           "pixels": 'image_method = "pixels"\n'}
 COLS = ("pixel_precision", "pixel_recall", "pixel_f1", "pixel_iou", "rock_recall", "rock_precision", "rock_f1",
         "terrain_share", "far_terrain_share")
 
@@ -68,16 +71,17 @@ def main() -> int:
         if not images.is_dir():
             print(f"{images}: absent, skipped")
             continue
-        for m in METHODS:
-            cfg = work / f"{m}.toml"
-            cfg.write_text(f'[rover.classify]\nimage_method = "{m}"\n')
-            cat = work / f"{s}-{m}"
+        for m, settings in METHODS.items():
+            tag = m.replace(", ", "-").replace(" ", "-")
+            cfg = work / f"{tag}.toml"
+            cfg.write_text("[rover.classify]\n" + settings)
+            cat = work / f"{s}-{tag}"
             rockcat("run", str(images), "--catalog", str(cat), "--config", str(cfg), "--workers", str(a.workers))
             rep = json.loads(rockcat("eval", str(cat), str(a.data / s / "labels"), "--json"))
             secs = float(rockcat("query", "--catalog", str(cat), "--csv",
                                  "SELECT median(seconds) AS s FROM scenes WHERE status = 'ok'").split()[1])
             rows.append((s, m, "all", rep["overall"], len(rep["pictures"]), secs))
-            if m == "pixels":
+            if m.startswith("pixels"):
                 report, n = held_out_report(rep)
                 rows.append((s, m, "held out", report, n, None))
     fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731

@@ -44,6 +44,60 @@ def test_tiles_agree_with_one_pass(monkeypatch):
     monkeypatch.setattr(rock_pixels, "TILE", 4096)
     whole = rock_pixels.rock_probability(img, valid, 2000, model)
     assert np.abs(tiled - whole).max() < 0.02  # the halo covers every feature's support
+    # the context gate's reach across the seams: the same pixels vetoed, bar a few on the
+    # knife edge of the threshold
+    monkeypatch.setattr(rock_pixels, "TILE", 512)
+    gated_tiled = rock_pixels.rock_probability(img, valid, 2000, model, gate_threshold=0.5)
+    monkeypatch.setattr(rock_pixels, "TILE", 4096)
+    gated_whole = rock_pixels.rock_probability(img, valid, 2000, model, gate_threshold=0.5)
+    assert ((gated_tiled > 0) != (gated_whole > 0)).mean() < 1e-3
+
+
+def _direct_gate(gate, f):
+    """The context gate by a direct sum of dilated correlations (scipy), channel by channel."""
+    h0 = np.maximum(((f - gate.mean) / gate.scale) @ gate.stem[0] + gate.stem[1], 0.0)
+    h = h0
+    for (w, b), d in zip(gate.body, gate.dilations):
+        k = np.zeros((2 * d + 1, 2 * d + 1) + w.shape[2:], w.dtype)
+        k[::d, ::d] = w  # the dilated 3 x 3 kernel
+        out = np.empty(h.shape[:2] + (w.shape[3],), np.float64)
+        for o in range(w.shape[3]):
+            out[..., o] = b[o] + sum(ndi.correlate(h[..., i].astype(np.float64), k[..., i, o], mode="nearest")
+                                     for i in range(w.shape[2]))
+        h = np.maximum(out, 0.0)
+    return (np.concatenate([h0, h], axis=-1) @ gate.head[0] + gate.head[1])[..., 0]
+
+
+def test_context_gate_is_the_convolution_it_declares():
+    rng = np.random.default_rng(3)
+    k = rock_pixels.n_features()
+    arrays = {"mean": rng.normal(size=k), "scale": rng.uniform(0.5, 2, k), "stem_w": rng.normal(size=(k, 32)) / 6,
+              "stem_b": rng.normal(size=32) / 4, "dilations": np.array([1, 2, 4]),
+              "head_w": rng.normal(size=(32 + 5, 1)), "head_b": np.array([0.1])}
+    chans = [32, 5, 5, 5]
+    for i in range(3):
+        arrays[f"body{i}_w"] = rng.normal(size=(3, 3, chans[i], chans[i + 1])) / 5
+        arrays[f"body{i}_b"] = rng.normal(size=chans[i + 1]) / 4
+    gate = rock_pixels.ContextGate({a: np.asarray(v, np.float32) for a, v in arrays.items()})
+    f = rng.normal(size=(23, 31, k)).astype(np.float32)
+    assert np.allclose(gate.logit(f), _direct_gate(gate, f), atol=1e-3)
+    assert rock_pixels.CONTEXT_REACH == 7
+
+
+def test_the_gate_only_vetoes():
+    img, truth = _picture()
+    valid = np.ones(img.shape, bool)
+    plain = rock_pixels.rock_probability(img, valid, 512)
+    gated = rock_pixels.rock_probability(img, valid, 512, gate_threshold=0.5)
+    assert np.all((gated == plain) | (gated == 0.0))  # a pixel keeps its P or is vetoed
+    assert ((plain > 0.4) & (gated == 0.0)).sum() > 100  # and it does veto
+    # the two compact rocks keep most of their pixels (on this synthetic picture the gate
+    # trims the two larger, flat-shaded discs by half: it was trained on real rocks)
+    regions, _ = ndi.label(truth)
+    for k in (1, 2):
+        assert (gated[regions == k] > 0.4).mean() > 0.6
+    shipped = rock_pixels.load_gate()
+    assert shipped.dilations == rock_pixels.CONTEXT_DILATIONS and shipped.mean.size == rock_pixels.n_features()
 
 
 def test_probability_is_deterministic_and_bounded():
@@ -103,11 +157,12 @@ def _state(img):
 
 def test_image_only_classify_uses_the_pixel_model_and_the_paper_is_one_setting_away():
     img, truth = _picture()
-    st = classify.run(_state(img), classify.ClassifyParams(detect_sky=False))  # one segment: no sky test
-    lab = st["small_cand"].values
-    assert "rock_probability" in st
     regions, n = ndi.label(truth)
-    found = sum((lab[regions == k] > 0).mean() >= 0.5 for k in range(1, n + 1))
-    assert found >= 3
+    for gate, least in ((0.0, 3), (classify.ClassifyParams().pixel_context_gate, 2)):
+        st = classify.run(_state(img), classify.ClassifyParams(detect_sky=False, pixel_context_gate=gate))  # one segment: no sky test
+        lab = st["small_cand"].values
+        assert "rock_probability" in st
+        found = sum((lab[regions == k] > 0).mean() >= 0.5 for k in range(1, n + 1))
+        assert found >= least
     paper = classify.run(_state(img), classify.ClassifyParams(detect_sky=False, image_method="paper"))
     assert "rock_probability" not in paper

@@ -25,6 +25,9 @@ Beyond the paper:
   model trained on labelled real pictures gives P(rock) per pixel from multi-scale
   contrast, edge, grain, blob and shadow features (``rock_pixels.py``), and rocks are
   its thresholded, waist-split areas outside sky and black borders (``pixel_rocks.py``).
+  A small convolutional network over the same features, which sees 7 px around each
+  pixel, vetoes pixels where its own P(rock) is not above ``pixel_context_gate``: it can
+  shrink or drop a rock, never join two.
   ``image_method = "paper"`` is the paper's literal rule, every small non-shadow
   segment a rock (the documented baseline); ``"grouping"`` the boundary grouping
   below, which with XYZ always supplies merge's far-field candidates. Literal rules
@@ -89,6 +92,7 @@ class ClassifyParams:
     pixel_short_side: int = field(default=512, metadata={"help": "pixel model: working resolution, shorter side (px)"})
     pixel_threshold: float = field(default=0.4, metadata={"help": "pixel model: rock where P(rock) is above this"})
     pixel_min_area: int = field(default=64, metadata={"help": "pixel model: smallest rock (px at the model's working resolution)"})
+    pixel_context_gate: float = field(default=0.3, metadata={"help": "pixel model: a pixel is rock only where the context gate's P(rock) is above this too (0: no gate)"})
     group_with_xyz: bool = field(default=True, metadata={"help": "group image rocks with XYZ too (far-field candidates for merge)"})
 
 
@@ -234,12 +238,12 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
     grouped = None
     extra = {}
     if image_only and p.image_method == "pixels":
-        prob = rock_probability(dn, finite, p.pixel_short_side)  # as trained: the border's pixels included
+        prob = rock_probability(dn, finite, p.pixel_short_side, gate_threshold=p.pixel_context_gate)  # as trained: the border's pixels included
         scale = working_scale(seg.shape, p.pixel_short_side)  # working pixels per picture pixel, along a side
         grouped = _not_in_sky(rocks_from_probability(prob, sky_r[seg] | border, p.pixel_threshold,
                                                      int(round(p.pixel_min_area / scale ** 2)),
                                                      near(border, BORDER_REACH / scale)), sky_r[seg])
-        extra["rock_probability"] = (("y", "x"), prob, {"description": "P(rock) of the pixel model"})
+        extra["rock_probability"] = (("y", "x"), prob, {"description": "P(rock) of the pixel model, 0 where the context gate vetoes"})
     elif (image_only and p.image_method == "grouping") or (not image_only and p.group_with_xyz):
         dark = (mean < p.shadow_max_mean) & (std < p.shadow_max_std)
         split = find_soil(grad, seg, background, excluded, dark, p.soil_edge, p.texture_ratio)
@@ -264,7 +268,7 @@ def run(state: xr.Dataset, p: ClassifyParams) -> xr.Dataset:
 STAGE = Stage(
     name="di-classify",
     slot="rover/classify",
-    version="1.9",
+    version="1.10",
     params=ClassifyParams,
     run=run,
     doc="background, small objects, shadows (Di et al.); sky exclusion and image-only filter",

@@ -40,6 +40,9 @@ EDGE_MODE = "nearest"  # beyond the picture's edge: its edge pixels repeated (no
 # the widest kernel's reach: the contrast of the largest scale is taken against 4 x its sigma
 HALO = int(TRUNCATE * 4 * SIGMAS[-1])
 MODEL_PATH = Path(__file__).with_name("rock_pixels.npz")
+CONTEXT_PATH = Path(__file__).with_name("rock_context.npz")
+CONTEXT_DILATIONS = (1, 2, 4)  # the context gate's 3 x 3 layers
+CONTEXT_REACH = sum(CONTEXT_DILATIONS)  # px around a pixel that the context gate sees (7)
 
 
 def normalise(grey: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -159,10 +162,67 @@ def load_model(path: str = str(MODEL_PATH)) -> PixelModel:
         return PixelModel({k: z[k] for k in z.files})
 
 
-def probability(g: np.ndarray, model: PixelModel) -> np.ndarray:
+class ContextGate:
+    """A small convolutional network over the features (``training/train_rock_context.py``):
+    a 1 x 1 stem of 32, ReLU; 3 x 3 layers at ``CONTEXT_DILATIONS``, ReLU, each seeing its
+    input's edge repeated beyond the array; a 1 x 1 head over the stem and the last layer.
+    It sees ``CONTEXT_REACH`` px around each pixel."""
+
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self.mean = arrays["mean"].astype(np.float32)
+        self.scale = arrays["scale"].astype(np.float32)
+        self.stem = (arrays["stem_w"].astype(np.float32), arrays["stem_b"].astype(np.float32))
+        self.dilations = tuple(int(d) for d in arrays["dilations"])
+        self.body = [(arrays[f"body{i}_w"].astype(np.float32), arrays[f"body{i}_b"].astype(np.float32))
+                     for i in range(len(self.dilations))]
+        self.head = (arrays["head_w"].astype(np.float32), arrays["head_b"].astype(np.float32))
+        if self.mean.size != n_features():
+            raise ValueError(f"context gate has {self.mean.size} features, the code computes {n_features()}")
+
+    def logit(self, f: np.ndarray) -> np.ndarray:
+        """Return the rock logit of every pixel of the feature array ``f`` (rows, cols,
+        features): float32 (rows, cols)."""
+        rows, cols, k = f.shape
+        h0 = ((f.reshape(-1, k) - self.mean) / self.scale) @ self.stem[0] + self.stem[1]
+        np.maximum(h0, 0.0, out=h0)
+        h0 = h0.reshape(rows, cols, -1)
+        h = h0
+        for (w, b), d in zip(self.body, self.dilations):
+            # each tap is a contiguous run of the padded array read flat: outputs are
+            # computed on the padded width and the extra columns dropped (one more row
+            # below keeps the last run inside the array)
+            wide = cols + 2 * d
+            flat = np.pad(h, ((d, d + 1), (d, d), (0, 0)), mode="edge").reshape(-1, h.shape[-1])
+            n = rows * wide
+            out = np.empty((n, b.size), np.float32)
+            out[:] = b
+            for i in range(3):
+                for j in range(3):
+                    start = i * d * wide + j * d
+                    out += flat[start:start + n] @ w[i, j]
+            h = np.maximum(out, 0.0, out=out).reshape(rows, wide, b.size)[:, :cols]
+        w0 = self.head[0][:h0.shape[-1], 0]
+        return h0 @ w0 + h @ self.head[0][h0.shape[-1]:, 0] + self.head[1][0]
+
+
+
+@lru_cache(maxsize=4)
+def load_gate(path: str = str(CONTEXT_PATH)) -> ContextGate:
+    """Return the context gate stored at ``path`` (the package's by default)."""
+    with np.load(path) as z:
+        return ContextGate({k: z[k] for k in z.files})
+
+
+def _sigmoid(z: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def probability(g: np.ndarray, model: PixelModel, gate: ContextGate | None = None,
+                gate_threshold: float = 0.0) -> np.ndarray:
     """Return P(rock) per pixel of the normalised picture ``g`` (float32, same shape),
     computed tile by tile (``TILE`` + ``HALO``) so that memory does not grow with the
-    picture."""
+    picture. With a ``gate``, P is 0 wherever the gate's own P(rock) is not above
+    ``gate_threshold``: the gate can shrink or drop a rock, never join two."""
     rows, cols = g.shape
     out = np.empty((rows, cols), np.float32)
     for r0 in range(0, rows, TILE):
@@ -172,8 +232,15 @@ def probability(g: np.ndarray, model: PixelModel) -> np.ndarray:
             R1, C1 = min(r1 + HALO, rows), min(c1 + HALO, cols)
             f = features(g[R0:R1, C0:C1])
             core = f[r0 - R0:r1 - R0, c0 - C0:c1 - C0]
-            z = model.logit(core.reshape(-1, core.shape[-1]))
-            out[r0:r1, c0:c1] = (1.0 / (1.0 + np.exp(-z))).reshape(r1 - r0, c1 - c0)
+            p = _sigmoid(model.logit(core.reshape(-1, core.shape[-1]))).reshape(r1 - r0, c1 - c0)
+            if gate is not None:
+                # the gate's reach around the core, within the tile (whose halo is wider):
+                # at the picture's edge the gate sees the edge repeated, as in training
+                a0, b0 = max(r0 - R0 - CONTEXT_REACH, 0), max(c0 - C0 - CONTEXT_REACH, 0)
+                a1, b1 = min(r1 - R0 + CONTEXT_REACH, f.shape[0]), min(c1 - C0 + CONTEXT_REACH, f.shape[1])
+                zg = gate.logit(f[a0:a1, b0:b1])[r0 - R0 - a0:r1 - R0 - a0, c0 - C0 - b0:c1 - C0 - b0]
+                p = np.where(_sigmoid(zg) > gate_threshold, p, 0.0).astype(np.float32)
+            out[r0:r1, c0:c1] = p
     return out
 
 
@@ -194,13 +261,17 @@ def working_image(grey: np.ndarray, valid: np.ndarray, short_side: int) -> np.nd
 
 
 def rock_probability(grey: np.ndarray, valid: np.ndarray, short_side: int,
-                     model: PixelModel | None = None) -> np.ndarray:
+                     model: PixelModel | None = None, gate_threshold: float = 0.0,
+                     gate: ContextGate | None = None) -> np.ndarray:
     """Return P(rock) per pixel of a grey picture (any units; invalid pixels 0), computed at
     the working scale (:func:`working_scale`) and resampled to the picture's pixels
-    (float32, same shape as ``grey``)."""
+    (float32, same shape as ``grey``). ``gate_threshold`` > 0: 0 wherever the context gate
+    (the package's unless ``gate`` is given) does not put P(rock) above it."""
     model = model or load_model()
+    if gate_threshold > 0.0:
+        gate = gate or load_gate()
     g = working_image(grey, valid, short_side)
-    p = probability(g, model)
+    p = probability(g, model, gate if gate_threshold > 0.0 else None, gate_threshold)
     s = g.shape[0] / grey.shape[0]
     if s < 1.0:
         p = ndi.zoom(p, (grey.shape[0] / p.shape[0], grey.shape[1] / p.shape[1]), order=1, grid_mode=True,
