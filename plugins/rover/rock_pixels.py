@@ -23,6 +23,11 @@ The model (``rock_pixels.npz``) is trained by ``training/train_rock_pixels.py`` 
 data that script names; inference is numpy only, deterministic, and runs in tiles so
 that memory stays bounded on panoramas (``TILE`` working pixels a side plus a
 ``HALO`` of context as wide as the widest kernel, about 100 MB of features a tile).
+
+The context gate (``rock_context.npz``, ``training/train_rock_context.py``) is a small
+convolutional network over the same features that sees ``CONTEXT_REACH`` px around a
+pixel; where its own P(rock) is not above a threshold, the pixel is not rock. It only
+vetoes the perceptron, so it cannot join neighbouring rocks into one.
 """
 
 from __future__ import annotations
