@@ -29,14 +29,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
-from rockcat.labels import nearest, read_labels
 from rockcat.plugins.rover.classify import ClassifyParams
-from rockcat.plugins.rover.rock_pixels import CONTEXT_DILATIONS, features, n_features, working_image
-from train_rock_pixels import MARSSCAPES_IGNORED, HOLDOUT, held_out, pairs
+from rockcat.plugins.rover.rock_pixels import CONTEXT_DILATIONS, features, n_features
+from train_rock_pixels import HOLDOUT, held_out, labelled_picture, pairs
 
-Image.MAX_IMAGE_PIXELS = None
 NOT_LABELLED = 255
 MARSSCAPES_SHARE = 0.3  # of the crops
 
@@ -44,18 +41,10 @@ MARSSCAPES_SHARE = 0.3  # of the crops
 def labelled_features(picture: Path, label: Path, short_side: int) -> tuple[np.ndarray, np.ndarray]:
     """Return (features as float16 (rows, cols, k), labels uint8: 1 rock, 0 not,
     ``NOT_LABELLED`` left out) of one picture at the pixel model's working scale."""
-    grey = np.asarray(Image.open(picture).convert("L"), np.float32)
-    lab = read_labels(label)
-    ignore = ~lab.labelled
-    if lab.format == "marsscapes":
-        rgb = np.asarray(Image.open(label).convert("RGB"))
-        for c in MARSSCAPES_IGNORED:
-            ignore |= (rgb[..., 0] == c[0]) & (rgb[..., 1] == c[1]) & (rgb[..., 2] == c[2])
-    g = working_image(grey, np.ones(grey.shape, bool), short_side)
+    g, rock, use = labelled_picture(picture, label, short_side)
     y = np.full(g.shape, NOT_LABELLED, np.uint8)
-    use = ~nearest(ignore, g.shape)
     y[use] = 0
-    y[use & nearest(lab.rock, g.shape)] = 1
+    y[use & rock] = 1
     return features(g).astype(np.float16), y
 
 

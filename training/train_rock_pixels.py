@@ -62,9 +62,10 @@ def pairs(data: Path) -> list[tuple[str, Path, Path]]:
     return out
 
 
-def training_pixels(picture: Path, label: Path, per_image: int, rng: np.random.Generator,
-                    short_side: int) -> tuple[np.ndarray, np.ndarray]:
-    """Return (features, is_rock) of up to ``per_image`` sampled pixels of one picture."""
+def labelled_picture(picture: Path, label: Path, short_side: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (the normalised picture at the model's working scale, its rock pixels, its
+    pixels used for training: labelled and not of an ignored class), labels resampled to
+    the working scale by the nearest pixel."""
     grey = np.asarray(Image.open(picture).convert("L"), np.float32)
     lab = read_labels(label)
     ignore = ~lab.labelled
@@ -73,10 +74,14 @@ def training_pixels(picture: Path, label: Path, per_image: int, rng: np.random.G
         for c in MARSSCAPES_IGNORED:
             ignore |= (rgb[..., 0] == c[0]) & (rgb[..., 1] == c[1]) & (rgb[..., 2] == c[2])
     g = working_image(grey, np.ones(grey.shape, bool), short_side)
+    return g, nearest(lab.rock, g.shape), ~nearest(ignore, g.shape)
+
+
+def training_pixels(picture: Path, label: Path, per_image: int, rng: np.random.Generator,
+                    short_side: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return (features, is_rock) of up to ``per_image`` sampled pixels of one picture."""
+    g, rock, use = labelled_picture(picture, label, short_side)
     f = features(g)
-    # labels at the working scale: nearest pixel
-    rock = nearest(lab.rock, g.shape)
-    use = ~nearest(ignore, g.shape)
     pos = np.flatnonzero((rock & use).ravel())
     neg = np.flatnonzero((~rock & use).ravel())
     n_pos = min(pos.size, per_image // 2)
