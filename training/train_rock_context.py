@@ -14,7 +14,7 @@ Training: ``--steps`` Adam steps of ``--batch`` random ``--crop``-px crops, 70 %
 AI4Mars pictures and 30 % from MarsScapes panoramas, mirrored left-right at random (the
 features do not change under a mirror); each batch's rock and non-rock pixels weigh half
 and half, as the pixel model's samples do. Fixed seeds, 2 threads; on this machine's 2
-cores about 25 minutes. PyTorch is needed for training only
+cores about 22 minutes. PyTorch is needed for training only
 (``pip install -e '.[train-context]'``; the CPU wheel from PyTorch's own index is the
 smaller download); inference is numpy.
 
