@@ -210,7 +210,6 @@ class ContextGate:
         return h0 @ w0 + h @ self.head[0][h0.shape[-1]:, 0] + self.head[1][0]
 
 
-
 @lru_cache(maxsize=4)
 def load_gate(path: str = str(CONTEXT_PATH)) -> ContextGate:
     """Return the context gate stored at ``path`` (the package's by default)."""
@@ -219,6 +218,7 @@ def load_gate(path: str = str(CONTEXT_PATH)) -> ContextGate:
 
 
 def _sigmoid(z: np.ndarray) -> np.ndarray:
+    """Return the probability (0-1) of logit ``z``."""
     return 1.0 / (1.0 + np.exp(-z))
 
 
@@ -244,7 +244,7 @@ def probability(g: np.ndarray, model: PixelModel, gate: ContextGate | None = Non
                 a0, b0 = max(r0 - R0 - CONTEXT_REACH, 0), max(c0 - C0 - CONTEXT_REACH, 0)
                 a1, b1 = min(r1 - R0 + CONTEXT_REACH, f.shape[0]), min(c1 - C0 + CONTEXT_REACH, f.shape[1])
                 zg = gate.logit(f[a0:a1, b0:b1])[r0 - R0 - a0:r1 - R0 - a0, c0 - C0 - b0:c1 - C0 - b0]
-                p = np.where(_sigmoid(zg) > gate_threshold, p, 0.0).astype(np.float32)
+                p[_sigmoid(zg) <= gate_threshold] = 0.0
             out[r0:r1, c0:c1] = p
     return out
 
@@ -273,10 +273,9 @@ def rock_probability(grey: np.ndarray, valid: np.ndarray, short_side: int,
     (float32, same shape as ``grey``). ``gate_threshold`` > 0: 0 wherever the context gate
     (the package's unless ``gate`` is given) does not put P(rock) above it."""
     model = model or load_model()
-    if gate_threshold > 0.0:
-        gate = gate or load_gate()
+    gate = (gate or load_gate()) if gate_threshold > 0.0 else None
     g = working_image(grey, valid, short_side)
-    p = probability(g, model, gate if gate_threshold > 0.0 else None, gate_threshold)
+    p = probability(g, model, gate, gate_threshold)
     s = g.shape[0] / grey.shape[0]
     if s < 1.0:
         p = ndi.zoom(p, (grey.shape[0] / p.shape[0], grey.shape[1] / p.shape[1]), order=1, grid_mode=True,
