@@ -66,7 +66,7 @@ ROCK_COLUMNS: list[tuple[str, pa.DataType, str]] = [
     ("depth_dimension", pa.string(), "TOF: which of length_m, width_m, height_m lies along the line of sight, the one the sensor never sees whole (completed by mirroring the visible front, `mirror_hidden`)"),
     ("depth_seen_m", pa.float64(), "TOF: the boulder's visible extent along the line of sight, a lower bound of its depth_dimension (m)"),
     ("occluded", pa.bool_(), "TOF: something nearer hides part of the boulder's outline (a range step toward the sensor along at least `occluded_min_share` of it); null for unorganized frames"),
-    ("lower_bounds", pa.string(), "TOF: the dimensions that are lower bounds, joined by commas, or none: the two across the line of sight when the outline is occluded or at the frame's border, the depth when it is not completed"),
+    ("lower_bounds", pa.string(), "TOF: the dimensions that are lower bounds, joined by commas, or none: the two across the line of sight when the outline is occluded or at the frame's border, the depth when it is not completed or the silhouette is a slab's edge (its breadth hidden along the line of sight)"),
     ("angularity", pa.float64(), "RMS conic residual of the Fitzgibbon ellipse fit (scale-free, 0 = ellipse)"),
     ("circularity", pa.float64(), "eccentricity of the fitted ellipse (0 = circle)"),
     ("ellipse_row", pa.float64(), "fitted ellipse centre row (px)"),

@@ -82,3 +82,16 @@ def test_a_boulder_on_the_pile_and_its_flying_pixels_are_not_occluded():
     img[24, 30:50] = 0.5 * (img[23, 30:50] + img[25, 30:50])  # mixed pixels along the top edge
     img[10, 10] = np.nan  # a dropout elsewhere
     assert occluded_share(img, boulder, 0.05) == 0.0
+
+
+def test_a_slab_seen_on_its_edge_has_its_depth_flagged_a_lower_bound():
+    """A silhouette three or more times as long as it is wide is a slab's edge: its
+    breadth lies along the line of sight, and doubling the visible depth cannot give it."""
+    from rockcat.plugins.tof.shape import Dimensions
+
+    edge = Dimensions([0.47, 0.35, 0.12], "width_m", 0.175)  # the end-on slab's measurements
+    assert lower_bounds(edge, cut=False, mirrored=True, edge_on_ratio=1 / 3) == "width_m"
+    assert lower_bounds(edge, cut=False, mirrored=True, edge_on_ratio=0.0) == "none"
+    assert lower_bounds(edge, cut=True, mirrored=True, edge_on_ratio=1 / 3) == "length_m,width_m,height_m"
+    blocky = Dimensions([0.6, 0.5, 0.3], "height_m", 0.15)  # silhouette 0.6 x 0.5
+    assert lower_bounds(blocky, cut=False, mirrored=True, edge_on_ratio=1 / 3) == "none"

@@ -67,13 +67,15 @@ def test_a_far_boulder_is_found_at_7_5_m(tmp_path, face, dims):
 
 
 @pytest.mark.slow
-def test_a_slab_seen_end_on_is_found(tmp_path, face):
+def test_a_slab_seen_end_on_is_found_and_its_hidden_length_flagged(tmp_path, face):
     """A 1.0 x 0.7 x 0.15 m slab on edge, its length along the line of sight: the sensor
-    sees its end and its top edge, 143 pixels."""
+    sees its end and its top edge, 143 pixels. Its silhouette is a strip (0.12 m by
+    0.47 m), so the depth along the line of sight is flagged a lower bound."""
     end_on = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float)  # own axes -> world y, z, x
     tb, det, iou = _run(tmp_path, face, boulder(face[3], 0.0, 1.5, (1.0, 0.7, 0.15), 0.3, end_on),
                         sensor_at(3.0, 2.2, (0, 1.5, -1.0)))
     assert iou >= 0.5
+    assert det["lower_bounds"] == det["depth_dimension"]
 
 
 @pytest.mark.slow

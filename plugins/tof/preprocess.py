@@ -71,7 +71,7 @@ from rockcat.plugins.tof.neighbours import voxel_grid
 from rockcat.plugins.tof.open3d_threads import open3d
 from rockcat.plugins.tof.pile import pile_mask
 from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad, range_image
-from rockcat.plugins.tof.scatter import relative_noise, surface_returns
+from rockcat.plugins.tof.scatter import MAX_INCIDENCE_DEG, relative_noise, surface_returns
 
 SCATTER_NOTE_SHARE = 0.1  # a frame's notes name the returns from no surface when more than this share
                           # (stray returns and flying pixels at depth edges make 3-8 % of a clear frame)
@@ -93,7 +93,7 @@ class PreprocessParams:
     crease_radius_m: float = field(default=0.07, metadata={"help": "neighbourhood for the crease normals of tof/segment's concave split (m; ours)"})
     crease_noise_tilt_deg: float = field(default=5.0, metadata={"help": "where the range noise would tilt a crease normal by more (deg, predicted from the frame's noise and pixel pitch), the crease normal is the normal_radius_m one (0: never; organized frames; ours)"})
     scatter_filter: bool = field(default=True, metadata={"help": "drop returns from no surface (dust, spray, flying pixels): fewer than min_surface_neighbours of the 8 neighbours within the slope and noise tolerance (tof/scatter.py; organized frames; ours)"})
-    max_incidence_deg: float = field(default=80.0, metadata={"help": "the steepest incidence a surface keeps its returns at (deg): the scatter filter's slope tolerance, and how far apart the rock-around search links returns on a wall seen along its length"})
+    max_incidence_deg: float = field(default=MAX_INCIDENCE_DEG, metadata={"help": "the steepest incidence a surface keeps its returns at (deg): the scatter filter's slope tolerance, and how far apart the rock-around search links returns on a wall seen along its length"})
     min_surface_neighbours: int = field(default=1, metadata={"help": "scatter filter: neighbours on the same surface a return needs (1: a lone return is dropped, a flying pixel along a depth edge kept)"})
     rock_around: bool = field(default=True, metadata={"help": "find the rock around the pile (walls, roof, brow: tof/pile.py) before any boulder; no seed, candidate or boulder there (ours)"})
 

@@ -38,8 +38,8 @@ import numpy as np
 from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad, range_image
 
 _PASSES = 3  # noise read, surface found, noise read again on the surface only: a dense cloud inflates the first
-_OFFSETS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
-
+NEIGHBOURS_8 = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]  # (row, column) offsets
+MAX_INCIDENCE_DEG = 80.0  # the steepest incidence a surface is taken to keep its returns at (deg): a wall along the line of sight
 
 def relative_noise(rng_img: np.ndarray, surface: np.ndarray | None = None) -> float:
     """Return the frame's range noise over range (dimensionless), read robustly off the
@@ -52,7 +52,7 @@ def relative_noise(rng_img: np.ndarray, surface: np.ndarray | None = None) -> fl
     return float(1.4826 * np.median(d2) / np.sqrt(6.0)) if d2.size else 0.0
 
 
-def surface_returns(xyz: np.ndarray, raw: np.ndarray, width: int, height: int, max_incidence_deg: float = 80.0,
+def surface_returns(xyz: np.ndarray, raw: np.ndarray, width: int, height: int, max_incidence_deg: float = MAX_INCIDENCE_DEG,
                     min_neighbours: int = 1, pitch_rad: float | None = None) -> tuple[np.ndarray, dict[str, float]]:
     """Return (mask over the points: True for a surface return, and the figures used:
     ``pitch_rad``, ``noise_rel``, ``tolerance_per_m``). ``pitch_rad``: the angle between
@@ -69,7 +69,7 @@ def surface_returns(xyz: np.ndarray, raw: np.ndarray, width: int, height: int, m
         noise = relative_noise(img, surface)
         per_m = slope + 3.0 * np.sqrt(2.0) * noise
         agree = np.zeros((height, width), np.int8)
-        for dy, dx in _OFFSETS:
+        for dy, dx in NEIGHBOURS_8:
             nb = pad[1 + dy:1 + dy + height, 1 + dx:1 + dx + width]
             agree += np.abs(nb - img) <= img * per_m  # NaN compares False: no return, no agreement
         surface = agree >= min_neighbours

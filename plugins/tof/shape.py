@@ -26,7 +26,9 @@ fragment's receding top face a phantom length: of the 43 false positives of a
 fragment-pile set, 23 measured under 0.4 m visibly), ``volume_m3`` = convex-hull volume of the visible
 points — a lower bound, since only the visible surface is seen — the mean score, the
 point count (``area_px``), the feature size it was found at, and its footprint in the
-organized image (bounding box, centroid, boundary polygon).
+organized image (bounding box, centroid, boundary polygon). Before it is measured, a
+boulder of an organized frame takes the pixels of its limb that the segmentation left
+out (``outline_ring``, ``tof/outline.py``, since 1.10).
 """
 
 from __future__ import annotations
@@ -43,7 +45,9 @@ from rockcat.plugin import Stage
 from rockcat.plugins.rover.shape import _boundary
 from rockcat.plugins.tof.frame_border import view_border
 from rockcat.plugins.tof.neighbours import pairs_within
+from rockcat.plugins.tof.outline import outline_ring
 from rockcat.plugins.tof.pixel_grid import pixel_pitch_rad, range_image
+from rockcat.plugins.tof.scatter import MAX_INCIDENCE_DEG
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,9 @@ class ShapeParams:
     occlusion_jump_m: float = field(default=0.05, metadata={"help": "occlusion: a pixel beside the outline this much nearer hides part of it (m)"})
     occluded_min_share: float = field(default=0.2, metadata={"help": "occlusion: a boulder is partly hidden when this share of its outline is"})
     add_pixel_pitch: bool = field(default=True, metadata={"help": "dimensions across the line of sight: add one pixel's footprint (the outermost points are pixel centres)"})
+    outline_ring: bool = field(default=True, metadata={"help": "organized frames: add to each boulder the pixels of its limb, a little farther than its edge and with a jump past them (tof/outline.py)"})
+    edge_on_ratio: float = field(default=1 / 3, metadata={"help": "a silhouette narrower than this share of its length is a slab seen on edge: its depth is a lower bound (0: never)"})
+    max_incidence_deg: float = field(default=MAX_INCIDENCE_DEG, metadata={"help": "outline ring: the steepest incidence a surface is seen at (deg), which bounds the range step between its neighbouring pixels"})
 
 
 def extend_faces(pts: np.ndarray, nrm: np.ndarray, label: np.ndarray, link: float, agree: float, passes: int,
@@ -172,13 +179,31 @@ def occluded_share(range_img: np.ndarray, mask: np.ndarray, jump_m: float) -> fl
     return float((ring & (range_img < nearest - jump_m)).sum()) / n
 
 
-def lower_bounds(d: Dimensions, cut: bool, mirrored: bool) -> str:
+def lower_bounds(d: Dimensions, cut: bool, mirrored: bool, edge_on_ratio: float = 0.0) -> str:
     """Return which of the dimensions are lower bounds, joined by commas ("none"): the
     silhouette's two when part of it is out of view (``cut``: hidden behind something in
     front, or beyond the frame's border); the depth when it is the visible depth alone
-    (not ``mirrored``)."""
-    out = [n for n in DIM_NAMES if (cut and n != d.depth_dimension) or (not mirrored and n == d.depth_dimension)]
+    (not ``mirrored``), or when the silhouette is narrower than ``edge_on_ratio`` of its
+    length: a slab seen on its edge, whose breadth lies along the line of sight, hidden,
+    where mirroring the visible edge cannot give it."""
+    across = sorted((v for v, n in zip(d.dims, DIM_NAMES) if n != d.depth_dimension), reverse=True)
+    edge_on = len(across) == 2 and across[0] > 0 and across[1] < edge_on_ratio * across[0]
+    hidden = not mirrored or edge_on
+    out = [n for n in DIM_NAMES if (cut and n != d.depth_dimension) or (hidden and n == d.depth_dimension)]
     return ",".join(out) or "none"
+
+
+def _with_outline(point_label: np.ndarray, range_img: np.ndarray, raw: np.ndarray, cop: np.ndarray,
+                  blocked: np.ndarray, slope_per_m: float) -> np.ndarray:
+    """Return the points' boulder labels with each boulder's outline ring added
+    (:func:`outline_ring`); a point of dirt or of the rock around the pile (``blocked``
+    coarse points) joins no boulder."""
+    h, w = range_img.shape
+    label = np.zeros(h * w, point_label.dtype)
+    label[raw] = point_label
+    free = np.zeros(h * w, bool)
+    free[raw] = ~np.where(cop >= 0, blocked[np.maximum(cop, 0)], False)
+    return outline_ring(label.reshape(h, w), range_img, free.reshape(h, w), slope_per_m).ravel()[raw]
 
 
 def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
@@ -216,6 +241,8 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
             else pixel_pitch_rad(xyz, raw, width, height))  # measured by tof/preprocess
     if height > 1:  # an organized frame: what lies beside each boulder in the picture
         range_img = range_image(xyz, raw, width, height)
+        if p.outline_ring and ifov > 0:
+            point_label = _with_outline(point_label, range_img, raw, cop, blocked, ifov * np.tan(np.radians(p.max_incidence_deg)))
     for b in range(1, k + 1):
         sel = point_label == b
         P = xyz[sel]
@@ -248,7 +275,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
                         ("boundary_rows", br + r0), ("boundary_cols", bc + c0),
                         ("at_image_border", border),
                         ("depth_dimension", dm.depth_dimension), ("depth_seen_m", dm.depth_seen_m),
-                        ("occluded", occluded), ("lower_bounds", lower_bounds(dm, border or bool(occluded), mirrored)),
+                        ("occluded", occluded), ("lower_bounds", lower_bounds(dm, border or bool(occluded), mirrored, p.edge_on_ratio)),
                         ("feature_size_m", float(state["boulder_size"].values[b - 1])),
                         ("score", float(state["boulder_score"].values[b - 1])), ("method", "oversize")):
             cols[name].append(v)
@@ -266,7 +293,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
     return state.assign(out).assign(point_label=(("point",), point_label)).assign_attrs(frame="SENSOR_FRAME")
 
 
-STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.9", params=ShapeParams, run=run,
+STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.10", params=ShapeParams, run=run,
               doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices",
               requires=("xyz", "raw_index", "cxyz", "cnormal", "coarse_of_point", "boulder_size", "boulder_score",
                         "attrs.width", "attrs.height"),
