@@ -1,11 +1,13 @@
 """A re-run over an unchanged archive: ``rockcat run`` against ``rockcat run --verify``.
 
-    .venv/bin/python benchmarks/noop_rerun.py [--scenes 1000] [--mb 10] [--kind png|mer] [--work DIR] [--keep]
+    .venv/bin/python benchmarks/noop_rerun.py [--scenes 1000] [--mb 10] [--kind png|mer|pds] [--work DIR] [--keep]
 
 Writes ``--scenes`` plain PNG pictures of about ``--mb`` MB each (one noise picture
 encoded once; each copy made unique by bytes after its IEND chunk, which readers
 ignore), or with ``--kind mer`` as many MER FFL + XYL pairs of 256 px (one synthetic
-scene under unique product IDs; a scan parses their PDS3 labels), catalogues them as a run would record them (one scenes record per scene,
+scene under unique product IDs; a scan parses their PDS3 labels), or with ``--kind pds``
+as many MSL-style exposures of four products each (EDR, RDR, XYZ, range map: four
+detached PDS3 labels an exposure), catalogues them as a run would record them (one scenes record per scene,
 committed by the catalogue writer with the inputs' digests and stats as the scan
 measured them, the records compacted as every run ends; the pixels are not processed,
 which a no-op re-run never looks at),
@@ -74,6 +76,33 @@ def write_mer_archive(root: Path, scenes: int) -> int:
     return total
 
 
+def write_pds_archive(root: Path, scenes: int) -> int:
+    """Write ``scenes`` MSL-style exposures of four PDS3 products each, with detached
+    labels (tests/msl_products.py): a raw colour EDR, a linearized RDR, its XYZ and a
+    range map, 64 px, under unique product IDs and clocks; return the bytes written."""
+    import numpy as np
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository's test helpers
+    from rockcat.synth.rover import render
+    from tests.msl_products import write_product
+
+    cam = render(1, 64).camera
+    rng = np.random.default_rng(0)
+    dn = rng.integers(100, 4000, (1, 64, 64)).astype(">i2")
+    xyz = rng.normal(size=(3, 64, 64)).astype(">f4")
+    for i in range(scenes):
+        sub, pid, sclk = root / f"sol{i // 100:04d}", f"N{i:07d}", f"{600_000_000 + i}.0000"
+        write_product(sub / f"{pid}_EDR.IMG", np.repeat(dn, 3, 0).astype(np.uint8), sample_type="UNSIGNED_INTEGER",
+                      product_id=f"{pid}_EDR", camera=cam, projection="RAW", sclk=sclk)
+        write_product(sub / f"{pid}_RDR.IMG", dn, sample_type="MSB_INTEGER", product_id=f"{pid}_RDR", camera=cam,
+                      sclk=sclk)
+        write_product(sub / f"{pid}_XYZ.IMG", xyz, sample_type="IEEE_REAL", product_id=f"{pid}_XYZ", camera=cam,
+                      derived="XYZ_MAP", sclk=sclk)
+        write_product(sub / f"{pid}_RNG.IMG", xyz[:1], sample_type="IEEE_REAL", product_id=f"{pid}_RNG",
+                      camera=cam, derived="RANGE_MAP", sclk=sclk)
+    return sum(f.stat().st_size for f in root.rglob("*") if f.is_file())
+
+
 def catalogue_as_run(root: Path, catalog: Path) -> int:
     """Record every scene of ``root`` as ok, as a run's writer would; return the count."""
     from rockcat.catalog.compact import compact_scenes
@@ -111,14 +140,16 @@ def main() -> int:
     ap.add_argument("--mb", type=float, default=10.0)
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--keep", action="store_true")
-    ap.add_argument("--kind", choices=("png", "mer"), default="png",
-                    help="plain PNG pictures, or MER FFL + XYL pairs (whose labels a scan parses)")
+    ap.add_argument("--kind", choices=("png", "mer", "pds"), default="png",
+                    help="plain PNG pictures, MER FFL + XYL pairs or MSL-style exposures of four products (whose labels a scan parses)")
     a = ap.parse_args()
     work = a.work or Path(tempfile.mkdtemp(prefix="rockcat-noop-"))
     root, catalog = work / "archive", work / "catalog"
     try:
         t0 = time.perf_counter()
-        total = write_archive(root, a.scenes, a.mb) if a.kind == "png" else write_mer_archive(root, a.scenes)
+        writers = {"png": lambda: write_archive(root, a.scenes, a.mb), "mer": lambda: write_mer_archive(root, a.scenes),
+                   "pds": lambda: write_pds_archive(root, a.scenes)}
+        total = writers[a.kind]()
         t_write = time.perf_counter() - t0
         t0 = time.perf_counter()
         n = catalogue_as_run(root, catalog)

@@ -110,3 +110,60 @@ def test_unchanged_products_are_not_even_parsed_again(tmp_path, archive_copy, mo
     monkeypatch.setattr(mer, "VERSION", "9.9")  # another version of the source: every label again
     scan_roots([root], sources(), Catalog(cat).known_hashes())
     assert len(parsed) == 6
+
+
+def test_an_unchanged_pds_exposure_is_not_parsed_again(tmp_path, monkeypatch):
+    """A re-scan takes an unchanged PDS exposure's scene from the catalogue without
+    parsing any of its labels (picture, XYZ, range map and the raw EDR left out alike);
+    a label added to, changed in or gone from an exposure has that exposure read again,
+    and only it. A table belongs to no exposure and is read each time."""
+    import numpy as np
+
+    from rockcat.plugins.sources import pds
+    from rockcat.synth.rover import render
+    from rockcat.workflows.flow import reprocess
+    from tests.msl_products import write_product
+    from tests.test_pds_source import _exposure
+
+    root, cat = tmp_path / "archive", tmp_path / "cat"
+    scene = render(3, 256)
+    _exposure(root, scene)
+    dn = scene.dn.astype(">i2")[None]
+    write_product(root / "b" / "NLB_B.IMG", dn, sample_type="MSB_INTEGER", product_id="NLB_B",
+                  camera=scene.camera, sclk="598492600.0000")
+    reprocess(roots=[str(root)], catalog=str(cat), workers=0)
+    fresh = {s.scene_id: s for s in scan_roots([root], sources()).scenes}
+    assert set(fresh) == {"MSL:NLB_RDR", "MSL:NLB_B"}
+    parsed = []
+    real = pds.read_label
+    monkeypatch.setattr(pds, "read_label", lambda p: parsed.append(p.name) or real(p))
+
+    def rescan():
+        parsed.clear()
+        return {s.scene_id: s for s in scan_roots([root], sources(), Catalog(cat).known_hashes()).scenes}
+
+    again = rescan()
+    assert parsed == ["INDEX.LBL"]
+    for sid, s in again.items():  # the record as a fresh scan makes it (JSON: tuples come back as lists)
+        assert s.to_json() == dataclasses.replace(fresh[sid], input_stats=s.input_stats).to_json()
+    exposure_a = ["NLB_EDR.LBL", "NLB_RDR.LBL", "NLB_RNG.LBL", "NLB_XYZ.LBL"]
+    write_product(root / "rdr" / "NLB_UVW.IMG", np.zeros((3, 256, 256), ">f4"), sample_type="IEEE_REAL",
+                  product_id="NLB_UVW", camera=scene.camera, derived="SURFACE_NORMAL_MAP")
+    assert set(rescan()) == set(fresh) and sorted(parsed) == sorted(["INDEX.LBL", "NLB_UVW.LBL", *exposure_a])
+    outcome = reprocess(roots=[str(root)], catalog=str(cat), workers=0)  # exposure a again, recorded with its new label
+    assert (outcome["ok"], outcome["skipped"]) == (1, 1), outcome
+    rescan()
+    assert parsed == ["INDEX.LBL"]
+    outcome = reprocess(roots=[str(root)], catalog=str(cat), workers=0)
+    assert (outcome["ok"], outcome["skipped"]) == (0, 2), outcome
+    (root / "rdr" / "NLB_RNG.LBL").unlink()  # a label gone
+    assert set(rescan()) == set(fresh) and sorted(parsed) == sorted(
+        ["INDEX.LBL", "NLB_UVW.LBL", *(n for n in exposure_a if n != "NLB_RNG.LBL")])
+    b = root / "b" / "NLB_B.LBL"
+    st = os.stat(b)
+    os.utime(b, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))  # a label changed
+    rescan()
+    assert "NLB_B.LBL" in parsed and "NLB_EDR.LBL" in parsed  # b's own, and a's, not yet re-recorded
+    monkeypatch.setattr(pds, "VERSION", "9.9")  # another version of the source: every label again
+    rescan()
+    assert len(parsed) == 6

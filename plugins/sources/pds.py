@@ -33,6 +33,12 @@ mission's naming scheme is assumed:
 
 Colour products are read as their luma (ITU-R BT.601, as the ``image`` source). Scene
 ids are ``<INSTRUMENT_HOST_ID>:<PRODUCT_ID>``.
+
+A scene's meta records its exposure and the size and modification time of each of the
+exposure's labels (pictures left out and range maps too). A re-scan takes an exposure
+whose labels are all so, none added or gone, from the catalogue without parsing them
+(since 1.1); the label names are part of the scene's input digest, so an exposure that
+gains or loses a product is processed, and recorded, again.
 """
 
 from __future__ import annotations
@@ -49,8 +55,9 @@ from rockcat.plugins.sources.mer import IMAGE_TYPES, PRODUCT_RE as MER_PRODUCT_R
 from rockcat.plugins.sources import pds4_product
 from rockcat.plugins.sources.pds3_product import (PINHOLE_MODELS, data_file, group, image_layout, label_meta,
                                                   load_scene, num, read_label)
-from rockcat.scene import Scene, hash_files
+from rockcat.scene import Scene, file_stats, hash_files, recorded_scenes_under
 
+VERSION = "1.1"
 (MER_IMAGE_TYPE,) = IMAGE_TYPES  # the one MER picture type the mer source reads (FFL)
 SAME_CENTRE_M = 1e-3  # XYZ and picture share a camera model: centres this close (m) ...
 SAME_AXIS = 1e-3      # ... and axes this close (unit vectors)
@@ -69,6 +76,7 @@ class _Product:
             derived = str(group(self.meta, "DERIVED_IMAGE").get("DERIVED_IMAGE_TYPE", "IMAGE")).strip('"').upper()
             # None: a table, a document, a range or normals map: not a picture of the scene
             self.kind = {"IMAGE": "picture", "XYZ_MAP": "xyz"}.get(derived) if hasattr(image, "get") else None
+            self.exposure = _exposure(self.meta, label) if hasattr(image, "get") else None
             if self.kind is None:
                 return
             self.data_file, offset = data_file(label, self.meta, root)
@@ -76,11 +84,7 @@ class _Product:
         if self.kind is None:
             return
         self.info = label_meta(label, self.meta)
-        if "INSTRUMENT_HOST_ID" not in self.meta:
-            self.info["mission"] = "PDS"
-        sclk = self.meta.get("SPACECRAFT_CLOCK_START_COUNT")
-        self.exposure = (self.info["mission"], self.info["instrument"],
-                         str(num(sclk)).strip('"') if sclk is not None else str(label))
+        self.info["mission"] = self.exposure[0]
         g = group(self.meta, "GEOMETRIC_CAMERA_MODEL")
         self.model_type = str(g.get("MODEL_TYPE", "")).strip('"').upper() if g else ""
 
@@ -92,6 +96,7 @@ class _Product:
         image = self.meta.get("IMAGE")
         derived = group(self.meta, "DERIVED_IMAGE").get("DERIVED_IMAGE_TYPE", "IMAGE")
         self.kind = "picture" if image is not None and image["dtype"] is not None and derived == "IMAGE" else None
+        self.exposure = _exposure(self.meta, label) if image is not None else None
         if self.kind is None:
             return
         self.data_file, _ = pds4_product.data_file(label, self.meta, root)
@@ -105,6 +110,14 @@ class _Product:
 
     def inputs(self) -> list[Path]:
         return [self.label] + ([self.data_file] if self.data_file.resolve() != self.label.resolve() else [])
+
+
+def _exposure(meta: dict, label: Path) -> tuple[str, str, str]:
+    """Return the exposure of an image product: its instrument host ("PDS" when the label
+    names none), instrument and spacecraft clock (the label's path when it gives none)."""
+    sclk = meta.get("SPACECRAFT_CLOCK_START_COUNT")
+    return (str(meta.get("INSTRUMENT_HOST_ID", "PDS")).strip('"'), str(meta.get("INSTRUMENT_ID", "")).strip('"'),
+            str(num(sclk)).strip('"') if sclk is not None else str(label))
 
 
 def _same_geometry(a: _Product, b: _Product) -> bool:
@@ -171,30 +184,67 @@ def _looks_like_pds(label: Path) -> bool:
 
 
 def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
-    """Yield a scene per exposure of the PDS3 camera products under ``root``."""
-    pictures: dict[tuple, list[_Product]] = {}
-    xyzs: dict[tuple, list[_Product]] = {}
-    for label in _candidates(files):
-        if not _looks_like_pds(label):
+    """Yield a scene per exposure of the PDS3 and PDS4 camera products under ``root``.
+    An exposure whose labels are all as an earlier run of this version recorded them
+    (each one's size and modification time, none added or gone) is that run's scene,
+    its labels not parsed again (:func:`rockcat.scene.recorded_scenes_under`)."""
+    labels = _candidates(files)
+    reused = _unchanged_exposures(root, labels)
+    known = {root / rel for s in reused.values() for rel in s.meta["exposure_labels"]}
+    products: dict[tuple, list[_Product]] = {}
+    for label in labels:
+        if label in known or not _looks_like_pds(label):
             continue
         got = scan_guarded(label, "pds", "image", "label", lambda label=label: _Product(root, label))
         if isinstance(got, ScanProblem):
             yield got
+        elif got.exposure is not None:
+            products.setdefault(got.exposure, []).append(got)
+    for exposure in set(products) & set(reused):  # a product added to, or changed in, a recorded exposure
+        for rel in reused.pop(exposure).meta["exposure_labels"]:
+            got = scan_guarded(root / rel, "pds", "image", "label", lambda rel=rel: _Product(root, root / rel))
+            if isinstance(got, ScanProblem):
+                yield got
+            elif got.exposure is not None:
+                products.setdefault(got.exposure, []).append(got)
+    for exposure in sorted(set(products) | set(reused), key=str):
+        if exposure in reused:
+            yield reused[exposure]
             continue
-        if got.kind is None:
+        members = products[exposure]
+        pictures = sorted((p for p in members if p.kind == "picture"), key=_Product.preference)
+        if not pictures:
             continue
-        (pictures if got.kind == "picture" else xyzs).setdefault(got.exposure, []).append(got)
-    for exposure in sorted(pictures, key=str):
-        ranked = sorted(pictures[exposure], key=_Product.preference)
-        best = ranked[-1]
-        xyz = next((x for x in sorted(xyzs.get(exposure, []), key=lambda x: x.info["product_id"])
+        best = pictures[-1]
+        xyz = next((x for x in sorted((p for p in members if p.kind == "xyz"), key=lambda x: x.info["product_id"])
                     if _same_geometry(best, x)), None)
-        yield _scene(root, best, [p.info["product_id"] for p in ranked[:-1]], xyz)
+        yield _scene(root, best, [p.info["product_id"] for p in pictures[:-1]], xyz, members)
 
 
-def _scene(root: Path, img: _Product, others: list[str], xyz: _Product | None) -> Scene:
-    """Build the scene of a picture (and its XYZ product) from the labels alone."""
+def _unchanged_exposures(root: Path, labels: list[Path]) -> dict[tuple, Scene]:
+    """Return, by exposure, the scenes recorded under ``root`` by this version of the
+    source whose inputs and exposure labels are all unchanged and still candidates."""
+    now = {str(p.relative_to(root)): p for p in labels}
+    out = {}
+    for scene in recorded_scenes_under(root, SOURCE.name, VERSION):
+        members = scene.meta.get("exposure_labels") or {}
+        try:
+            same = bool(members) and all(rel in now and list(file_stats([now[rel]])) == list(stats)
+                                         for rel, stats in members.items())
+        except OSError:
+            same = False
+        if same:
+            out[tuple(scene.meta["exposure"])] = scene
+    return out
+
+
+def _scene(root: Path, img: _Product, others: list[str], xyz: _Product | None, members: list[_Product]) -> Scene:
+    """Build the scene of a picture (and its XYZ product) from the labels alone; its
+    meta records the exposure and the size and modification time of each of the
+    exposure's labels (``members``), read or not, for the next scan."""
     info: dict[str, Any] = dict(img.info)
+    info["exposure"] = list(img.exposure)
+    info["exposure_labels"] = {str(p.label.relative_to(root)): list(file_stats([p.label])) for p in members}
     notes = []
     if others:
         notes.append(f"pds: {len(others)} other product(s) of this exposure left out: {', '.join(others[:5])}"
@@ -211,7 +261,7 @@ def _scene(root: Path, img: _Product, others: list[str], xyz: _Product | None) -
     info["notes"] = notes
     return Scene(scene_id=f"{info['mission']}:{info['product_id']}", kind="rover" if xyz is not None else "image",
                  source="pds", root=str(root), paths=tuple(str(p.relative_to(root)) for p in inputs),
-                 input_hash=hash_files(inputs), meta=info)
+                 input_hash=hash_files(inputs, names=tuple(sorted(info["exposure_labels"]))), meta=info)
 
 
 @input_errors_only("product")
@@ -223,5 +273,5 @@ def load(scene: Scene) -> xr.Dataset:
     return ds
 
 
-SOURCE = Source(name="pds", version="1.0", scan=scan, load=load,
+SOURCE = Source(name="pds", version=VERSION, scan=scan, load=load,
                 doc="other missions' PDS3 camera products (MSL ...): one scene per exposure, XYZ paired by geometry")

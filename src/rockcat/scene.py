@@ -121,6 +121,19 @@ def recorded_scene(primary: Path, source: str, source_version: str) -> Scene | N
     return scene
 
 
+def recorded_scenes_under(root: Path, source: str, source_version: str) -> list[Scene]:
+    """Return the scenes an earlier run recorded under ``root`` that
+    :func:`recorded_scene` would give for their primary inputs: every input unchanged,
+    found by the same version of the same source. A source that groups many files into
+    one scene (the ``pds`` source's exposures) starts from these."""
+    known = _KNOWN.get()
+    if known is None or not known.reuse:
+        return []
+    prefix = os.path.join(str(root), "")
+    return [scene for primary in sorted(known.scenes) if primary.startswith(prefix)
+            and (scene := recorded_scene(Path(primary), source, source_version)) is not None]
+
+
 def file_stats(paths: list[Path]) -> tuple[int, ...]:
     """Return (size in bytes, modification time in ns) of each path, flattened."""
     out: list[int] = []
@@ -130,29 +143,34 @@ def file_stats(paths: list[Path]) -> tuple[int, ...]:
     return tuple(out)
 
 
-def hash_files(paths: list[Path], chunk: int = 1 << 20) -> str:
-    """Return a hex BLAKE2b-128 digest of the bytes of ``paths`` in order (inside
-    :func:`known_hashes`, the recorded digest when the files' stats are unchanged)."""
+def hash_files(paths: list[Path], chunk: int = 1 << 20, names: tuple[str, ...] = ()) -> str:
+    """Return a hex BLAKE2b-128 digest of the bytes of ``paths`` in order, and of
+    ``names`` (more that the scene rests on without reading them: the ``pds`` source's
+    other labels of an exposure); inside :func:`known_hashes`, the recorded digest when
+    the files' stats are unchanged (with ``names``, a digest this process computed)."""
     known = _KNOWN.get()
     if known is not None:
         key = tuple(str(p) for p in paths)
+        cache_key = key + (("\0", *names) if names else ())  # the catalogue records paths alone
         stats = file_stats(paths)  # before reading: a file written meanwhile looks changed next time
         known.measured[key] = stats
-        for hit in (known.recorded.get(key), _COMPUTED.get(key)) if known.reuse else ():
+        for hit in (known.recorded.get(cache_key), _COMPUTED.get(cache_key)) if known.reuse else ():
             if hit is not None and hit[0] == stats:
                 known.reused += 1
                 return hit[1]
-    digest = _digest(paths, chunk)
+    digest = _digest(paths, chunk, names)
     if known is not None:
-        _COMPUTED[key] = (stats, digest)
+        _COMPUTED[cache_key] = (stats, digest)
     return digest
 
 
-def _digest(paths: list[Path], chunk: int) -> str:
+def _digest(paths: list[Path], chunk: int, names: tuple[str, ...] = ()) -> str:
     h = hashlib.blake2b(digest_size=16)
     for p in paths:
         h.update(p.name.encode("utf-8", "surrogateescape"))
         with open(p, "rb") as f:
             while block := f.read(chunk):
                 h.update(block)
+    for n in names:
+        h.update(b"\0" + n.encode("utf-8", "surrogateescape"))
     return h.hexdigest()
