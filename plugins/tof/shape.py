@@ -294,7 +294,7 @@ def run(state: xr.Dataset, p: ShapeParams) -> xr.Dataset:
 
 
 STAGE = Stage(name="mm-shape", slot="tof/shape", version="1.10", params=ShapeParams, run=run,
-              doc="flat-face extension; OBB dimensions, convex-hull volume (lower bound), raw-frame indices",
+              doc="flat-face extension; the limb's pixels; OBB dimensions, convex-hull volume (lower bound), raw-frame indices",
               requires=("xyz", "raw_index", "cxyz", "cnormal", "coarse_of_point", "boulder_size", "boulder_score",
                         "attrs.width", "attrs.height"),
               uses=("dirt", "not_pile", "attrs.coarse_voxel_m", "attrs.pixel_pitch_rad"),
