@@ -2,7 +2,7 @@
 
 The segmentation works on 3 cm voxels and removes their boundaries, and the flat-face
 extension stops where the normals turn, so a boulder's footprint ends about a pixel
-inside its outline. On the drawpoint dev sets the detections held 86 % of their
+inside its outline. On dev drawpoint seed 100 the detections held 86 % of their
 boulders' pixels, and four in five of the pixels they missed lay in the ring just
 outside them. Where the boulder stands against what lies behind it (its limb), such a
 pixel is easy to tell: the surface recedes there, so it lies a little farther than the
