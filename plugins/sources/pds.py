@@ -192,21 +192,21 @@ def scan(root: Path, files: list[Path]) -> Iterable[Scene | ScanProblem]:
     reused = _unchanged_exposures(root, labels)
     known = {root / rel for s in reused.values() for rel in s.meta["exposure_labels"]}
     products: dict[tuple, list[_Product]] = {}
-    for label in labels:
-        if label in known or not _looks_like_pds(label):
-            continue
-        got = scan_guarded(label, "pds", "image", "label", lambda label=label: _Product(root, label))
+
+    def read(label: Path) -> Iterable[ScanProblem]:
+        """Parse ``label`` into its exposure's products; yield its problem, if any."""
+        got = scan_guarded(label, "pds", "image", "label", lambda: _Product(root, label))
         if isinstance(got, ScanProblem):
             yield got
         elif got.exposure is not None:
             products.setdefault(got.exposure, []).append(got)
-    for exposure in set(products) & set(reused):  # a product added to, or changed in, a recorded exposure
+
+    for label in labels:
+        if label not in known and _looks_like_pds(label):
+            yield from read(label)
+    for exposure in sorted(set(products) & set(reused), key=str):  # a product added to, or changed in, a recorded exposure
         for rel in reused.pop(exposure).meta["exposure_labels"]:
-            got = scan_guarded(root / rel, "pds", "image", "label", lambda rel=rel: _Product(root, root / rel))
-            if isinstance(got, ScanProblem):
-                yield got
-            elif got.exposure is not None:
-                products.setdefault(got.exposure, []).append(got)
+            yield from read(root / rel)
     for exposure in sorted(set(products) | set(reused), key=str):
         if exposure in reused:
             yield reused[exposure]
